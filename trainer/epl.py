@@ -41,6 +41,7 @@ from transformers import get_cosine_schedule_with_warmup
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import Prompt
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample
+from trainer.shared_prefix import SharedPrefixLM
 
 IGNORE_INDEX = -100  # label of every position the loss skips (prompt, padding); F.cross_entropy's default
 STATE_FILE = "trainer_state.pt"
@@ -99,6 +100,10 @@ class EPLConfig:
     freeze_vision: bool = field(default=True, metadata={"help": "freeze the ViT, as the paper does"})
     train_merger: bool = field(default=True, metadata={
         "help": "with freeze_vision, keep training the patch merger (the vision-to-text projector)"})
+    shared_prefix: bool = field(default=True, metadata={
+        "help": "run the system prompt, common to every sample of a batch, once per micro-batch instead of once "
+                "per sample (same loss and gradients; about half the compute of a low-level CPU step); off "
+                "under gradient checkpointing"})
     gradient_checkpointing: bool = field(default=False, metadata={
         "help": "recompute activations in the backward pass: less memory, about a third more time"})
     bf16: str = field(default="auto", metadata={
@@ -375,12 +380,12 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     model.train()
     params = [p for p in model.parameters() if p.requires_grad]
     bf16 = cfg.bf16 == "on" or (cfg.bf16 == "auto" and use_cuda and torch.cuda.is_bf16_supported())
-    forward = model
+    forward = SharedPrefixLM(model, enabled=cfg.shared_prefix and not cfg.gradient_checkpointing)
     if world > 1:
         # A text-only batch leaves a trainable vision tower without gradients on that rank.
         has_text_only = any(s.image is None for d in datasets for s in d)
         vision_trains = any(p.requires_grad for p in model.model.visual.parameters())
-        forward = DistributedDataParallel(model, find_unused_parameters=has_text_only and vision_trains)
+        forward = DistributedDataParallel(forward, find_unused_parameters=has_text_only and vision_trains)
     pad_id = policy.tokenizer.pad_token_id
 
     history: list[dict] = state["history"] if state else []
@@ -458,8 +463,8 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
                 labels = inputs.pop("labels")
                 sync = nullcontext() if world == 1 or i == len(micro_batches) - 1 else forward.no_sync()
                 with sync, torch.autocast(device.split(":")[0], dtype=torch.bfloat16, enabled=bf16):
-                    logits = forward(**inputs, use_cache=False).logits
-                    nll = F.cross_entropy(logits[:, :-1].flatten(0, 1).float(), labels[:, 1:].flatten(),
+                    logits, offset = forward(**inputs)
+                    nll = F.cross_entropy(logits[:, :-1].flatten(0, 1).float(), labels[:, offset + 1:].flatten(),
                                           ignore_index=IGNORE_INDEX, reduction="sum")
                     # DDP averages gradients over ranks: scale by world to get the global sum / denominator.
                     (nll * world / denominator).backward()
