@@ -40,7 +40,7 @@ from transformers import get_cosine_schedule_with_warmup
 
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import Prompt
-from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample
+from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, READING, TRAJ_AUG, Sample
 from trainer.shared_prefix import SharedPrefixLM
 
 IGNORE_INDEX = -100  # label of every position the loss skips (prompt, padding); F.cross_entropy's default
@@ -64,6 +64,8 @@ CURRICULA: dict[str, tuple[Stage, ...]] = {
     "env_anc+traj_aug": (Stage((ENV_ANCHORED,), 1), Stage((TRAJ_AUG,), 2)),  # + Traj-Aug + Env-Anc
     "ext_know+traj_aug": (Stage((EXTERNAL,), 1), Stage((TRAJ_AUG,), 2)),     # + Traj-Aug + Ext-Know
 }
+# Not EPL: the tiny model's reading pretraining (trainer.reading), run by the same loop before EPL.
+PRETRAINING: dict[str, tuple[Stage, ...]] = {"reading": (Stage((READING,), 1),)}
 
 
 @dataclass
@@ -148,9 +150,10 @@ class EPLResult:
 
 
 def resolve_curriculum(name: str, epochs: Sequence[int] = ()) -> tuple[Stage, ...]:
-    if name not in CURRICULA:
-        raise ValueError(f"unknown curriculum {name!r}; choose one of {', '.join(CURRICULA)}")
-    stages = CURRICULA[name]
+    known = {**CURRICULA, **PRETRAINING}
+    if name not in known:
+        raise ValueError(f"unknown curriculum {name!r}; choose one of {', '.join(known)}")
+    stages = known[name]
     if not epochs:
         return stages
     if len(epochs) != len(stages):

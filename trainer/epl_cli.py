@@ -24,6 +24,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("train", help="train the policy: EPL (supervised fine-tuning on prior data)")
     sub = p.add_subparsers(dest="train_command", metavar="STAGE", required=True)
     add_epl_parser(sub)
+    add_reading_parser(sub)
 
 
 def add_epl_parser(subparsers) -> argparse.ArgumentParser:
@@ -38,7 +39,30 @@ def add_epl_parser(subparsers) -> argparse.ArgumentParser:
                         "raw, traj_aug, env_anchored, external)")
     p.add_argument("--external", nargs="*", default=[], help="local OpenO1-SFT / SpaceThinker JSONL or parquet "
                    "files for the external-knowledge prior (with --bags)")
-    for f in dataclasses.fields(EPLConfig):
+    _config_flags(p, EPLConfig)
+    p.set_defaults(func=_epl, corpus=None)
+    return p
+
+
+def add_reading_parser(subparsers) -> argparse.ArgumentParser:
+    from trainer.epl import EPLConfig
+
+    p = subparsers.add_parser("reading", help="reading pretraining of the tiny model before EPL (trainer.reading)",
+                              description="Train on the synthetic reading corpus of trainer.reading (responses "
+                              "that copy from the prompt), the stand-in for a real VLM's language pretraining. "
+                              "Takes every `era train epl` flag; the curriculum is 'reading'.",
+                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--samples", type=int, default=16000, help="corpus size (one epoch unless --max-steps)")
+    p.add_argument("--corpus-seed", type=int, default=0, help="seed of the corpus")
+    _config_flags(p, EPLConfig, skip=("curriculum", "epochs"))
+    p.set_defaults(func=_epl, curriculum="reading", epochs=(), corpus="reading")
+    return p
+
+
+def _config_flags(p: argparse.ArgumentParser, config, skip: tuple[str, ...] = ()) -> None:
+    for f in dataclasses.fields(config):
+        if f.name in skip:
+            continue
         flag = "--" + f.name.replace("_", "-")
         kwargs = {"default": f.default, "help": f.metadata["help"], "dest": f.name}
         if isinstance(f.default, bool):
@@ -51,8 +75,6 @@ def add_epl_parser(subparsers) -> argparse.ArgumentParser:
             kwargs["required"] = True
         p.add_argument(flag, **kwargs)
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    p.set_defaults(func=_epl)
-    return p
 
 
 def _int_tuple(text: str) -> tuple[int, ...]:
@@ -94,7 +116,12 @@ def _epl(args) -> int:
     disable_progress_bar()  # transformers' own bars (loading, saving shards) would interleave with ours
 
     cfg = EPLConfig(**{f.name: getattr(args, f.name) for f in dataclasses.fields(EPLConfig)})
-    data = load_samples(args.data) if args.data else samples_from_bags(args.bags, args.external, cfg.curriculum)
+    if args.corpus == "reading":
+        from trainer.reading import reading_samples
+
+        data = {cfg.curriculum: reading_samples(args.samples, args.corpus_seed)}
+    else:
+        data = load_samples(args.data) if args.data else samples_from_bags(args.bags, args.external, cfg.curriculum)
     result = train(cfg, data)
     if int(os.environ.get("RANK", "0")) != 0:
         return 0

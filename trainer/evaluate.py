@@ -19,8 +19,10 @@ SEEN, UNSEEN = ("base", "complex", "visual"), ("common", "spatial")
 
 def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_size: int = 112,
              namespace: str = "/eval", max_new_tokens: int = 160, first_index: int = 0, progress=print,
-             workdir: str | Path | None = None) -> dict:
-    """Run `episodes` evaluation episodes of each subset; model "" is the untrained embedded default."""
+             workdir: str | Path | None = None, split: str = "eval") -> dict:
+    """Run `episodes` episodes of each subset; model "" is the untrained embedded default. ``split="train"``
+    replays the training episodes (the very layouts `era collect` recorded for EPL), which measures what
+    the model learned from its demonstrations apart from how it generalises to new layouts."""
     agent = {"model": model, "max_new_tokens": max_new_tokens} if model else {"max_new_tokens": max_new_tokens}
     nodes = [{"name": "sim_node", "executable": "era-sim-node", "parameters": {"suite": suite, "image_size": image_size}},
              {"name": "agent_node", "executable": "era-agent-node", "parameters": agent},
@@ -31,14 +33,14 @@ def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_si
         for subset in subsets:
             results = []
             for index in range(first_index, first_index + episodes):
-                r = client.run_episode(subset, index, "eval")
+                r = client.run_episode(subset, index, split)
                 results.append(r)
-                progress(f"[eval] {Path(model).name or 'untrained'} {suite}/{subset}/{index}: success={r.success} "
+                progress(f"[eval] {Path(model).name or 'untrained'} {suite}/{subset}/{split}/{index}: success={r.success} "
                          f"steps={r.steps} return={r.total_reward:+.1f} ({r.wall_s:.0f} s)")
             per_subset[subset] = {"episodes": len(results), "success": sum(r.success for r in results),
                                   "success_rate": sum(r.success for r in results) / len(results),
                                   "mean_return": sum(r.total_reward for r in results) / len(results)}
-    out = {"model": model or "untrained", "suite": suite, "subsets": per_subset, "wall_s": time.monotonic() - start}
+    out = {"model": model or "untrained", "suite": suite, "split": split, "subsets": per_subset, "wall_s": time.monotonic() - start}
     for name, group in (("seen", SEEN), ("unseen", UNSEEN)):
         rates = [per_subset[s]["success_rate"] for s in group if s in per_subset]
         if rates:
@@ -48,11 +50,11 @@ def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_si
 
 def run(args) -> int:
     result = evaluate(args.model, args.suite, args.subsets, args.episodes, args.image_size,
-                      max_new_tokens=args.max_new_tokens, first_index=args.first_index)
+                      max_new_tokens=args.max_new_tokens, first_index=args.first_index, split=args.split)
     rows = [[s, v["episodes"], v["success"], f"{v['success_rate']:.0%}", v["mean_return"]]
             for s, v in result["subsets"].items()]
     rows += [[f"({k} average)", "", "", f"{result[k]:.0%}", ""] for k in ("seen", "unseen") if k in result]
-    report(f"Evaluation of {result['model']} ({args.suite} level) through the graph, {result['wall_s']:.0f} s",
+    report(f"Evaluation of {result['model']} ({args.suite} level, {args.split} episodes) through the graph, {result['wall_s']:.0f} s",
            ["subset", "episodes", "success", "rate", "mean return"], rows, result, args.json)
     if args.output:
         Path(args.output).write_text(json.dumps(result, indent=2) + "\n")
@@ -61,13 +63,15 @@ def run(args) -> int:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("eval", help="success per subset of an agent model, through the ROS graph",
-                              description=__doc__ + "\nJSON keys: model, suite, wall_s, seen, unseen, "
+                              description=__doc__ + "\nJSON keys: model, suite, split, wall_s, seen, unseen, "
                               "subsets{name: {episodes, success, success_rate, mean_return}}.",
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", default="", help="checkpoint folder (empty: the untrained embedded default)")
     p.add_argument("--suite", choices=["low", "high"], default="low", help="task level")
     p.add_argument("--subsets", nargs="+", default=list(SEEN + UNSEEN), help="evaluation subsets")
     p.add_argument("--episodes", type=int, default=10, help="episodes per subset (the list has 50)")
+    p.add_argument("--split", choices=["eval", "train"], default="eval",
+                   help="episode list: the fixed evaluation episodes, or the training episodes EPL saw")
     p.add_argument("--first-index", type=int, default=0, help="first episode index of each subset")
     p.add_argument("--image-size", type=int, default=112, help="camera image side (match the model's training)")
     p.add_argument("--max-new-tokens", type=int, default=160, help="agent response length limit")

@@ -12,11 +12,13 @@ RAW = "raw"
 TRAJ_AUG = "traj_aug"
 ENV_ANCHORED = "env_anchored"
 EXTERNAL = "external"
+# Not an EPL prior: the synthetic corpus that stands in for the tiny model's language pretraining (trainer.reading).
+READING = "reading"
 
 
 @dataclass
 class Sample:
-    prior: str                   # RAW | TRAJ_AUG | ENV_ANCHORED | EXTERNAL
+    prior: str                   # RAW | TRAJ_AUG | ENV_ANCHORED | EXTERNAL (| READING)
     system: str                  # system prompt ("" for none)
     user: str                    # user prompt text
     image: np.ndarray | None     # H x W x 3 uint8 rgb; None for text-only data (e.g. OpenO1-SFT)

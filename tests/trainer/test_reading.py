@@ -1,0 +1,58 @@
+"""The reading corpus: every response is read out of its own prompt, and `era train reading` trains on it."""
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from trainer.reading import reading_samples
+from trainer.sample import READING
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def numbers(text: str) -> list[int]:
+    return [int(n) for n in re.findall(r"\d+", text)]
+
+
+def test_corpus_is_deterministic_text_only_and_has_every_kind():
+    a, b = reading_samples(300, seed=3), reading_samples(300, seed=3)
+    assert [(s.user, s.response) for s in a] == [(s.user, s.response) for s in b]
+    assert [s.user for s in reading_samples(20, seed=4)] != [s.user for s in a[:20]]
+    assert {s.subtype for s in a} == {"numbered", "named", "history"}
+    assert all(s.prior == READING and s.image is None and s.system == "" for s in a)
+
+
+def test_every_response_is_copied_from_its_prompt():
+    for s in reading_samples(400, seed=5):
+        question = s.user.splitlines()[-1]
+        context = s.user[:-len(question)]
+        if question.startswith("Which one is at"):
+            # A key of the context: "object 3", or a named object, written "a <name> at" in the prompt.
+            assert s.response.removeprefix("the ") in context, s
+            key_value = numbers(question)
+            assert key_value, s
+        elif question == "List every position in order.":
+            positions = [json.loads(f"[{p}]") for p in re.findall(r"\[([\d, ]+)\]", context)]
+            assert json.loads(f"[{s.response}]") == positions, s
+        else:
+            assert s.response in context, s
+            assert re.fullmatch(r"\[\d+(, \d+){2}\]|\[\d+(, \d+){6}\]", s.response), s
+
+
+def test_era_train_reading_runs_the_loop_on_the_corpus(tmp_path):
+    from agent_node.tiny_model import init_tiny_model
+
+    model = init_tiny_model(tmp_path / "xs", size="xs", image_size=56, seed=0)
+    out = subprocess.run([sys.executable, "-m", "era_ros.cli", "train", "reading", "--model", str(model), "--out",
+                          str(tmp_path / "read"), "--samples", "64", "--max-steps", "3", "--batch-size", "8",
+                          "--micro-batch-size", "8", "--no-progress", "--json"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "HF_HUB_OFFLINE": "1"})
+    assert out.returncode == 0, out.stderr[-3000:]
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["steps"] == 3 and result["samples"] == 24
+    rows = (tmp_path / "read" / "loss.csv").read_text().splitlines()
+    assert rows[1].split(",")[2] == READING and len(rows) == 4
+    assert (tmp_path / "read" / "model.safetensors").exists()

@@ -1,0 +1,81 @@
+"""Reading pretraining of the embedded tiny model: a stand-in for the language pretraining a real VLM has.
+
+Qwen2.5-VL arrives at EPL able to quote its prompt: asked for the position of "object 3" in a list, it
+copies the three numbers. A randomly initialised model cannot, and EPL data teaches it slowly, because in
+a trajectory only the few coordinate tokens of an action are copies, among some fifty template tokens:
+after 900 EPL steps on 1,646 raw samples the tiny "s" model still gave those tokens 4 nats and wrote
+numbers of its own (docs/results.md). Every response of this corpus is a copy of something in its prompt:
+an entry looked up by key, a list repeated in order, the key that holds a value, an action of the
+interaction history, the position of a named object. Nothing in it is about the tasks (no instructions,
+plans, gripper rules or images), so the model is no better at an episode afterwards (docs/results.md);
+EPL still has to teach all of that.
+
+The text uses the vocabulary the agent's prompts use (JSON lists, object names, 7-number actions), as a
+pretraining corpus would contain such text; the numbers are uniform in the action ranges.
+"""
+from __future__ import annotations
+
+import json
+import random
+
+from era_ros.action_space import ANGLE_RANGE, COLORS, POSITION_RANGE
+from era_ros.prompts import history_entry
+from trainer.sample import READING, Sample
+
+NAMES = ("star", "cube", "cylinder", "moon", "triangular prism", "container", "sponge", "shape sorter")
+
+
+def _position(rng: random.Random) -> list[int]:
+    return [rng.randint(*POSITION_RANGE) for _ in range(3)]
+
+
+def _action(rng: random.Random) -> list[int]:
+    return _position(rng) + [rng.randint(*ANGLE_RANGE) for _ in range(3)] + [rng.randint(0, 1)]
+
+
+def _lookup(rng: random.Random, table: dict[str, list[int]]) -> tuple[str, str]:
+    key = rng.choice(list(table))
+    return f"What is the position of {key}?", str(table[key])
+
+
+def _repeat(rng: random.Random, table: dict[str, list[int]]) -> tuple[str, str]:
+    return "List every position in order.", ", ".join(str(v) for v in table.values())
+
+
+def _reverse(rng: random.Random, table: dict[str, list[int]]) -> tuple[str, str]:
+    key = rng.choice(list(table))
+    return f"Which one is at {table[key]}?", key
+
+
+def _numbered(rng: random.Random) -> tuple[str, str]:
+    table = {f"object {i}": _position(rng) for i in range(1, rng.randint(2, 6) + 1)}
+    question, answer = rng.choice((_lookup, _repeat, _reverse))(rng, table)
+    return f"additional_info: {json.dumps(table)}\n{question}", answer
+
+
+def _named(rng: random.Random) -> tuple[str, str]:
+    names = [f"{c} {n}" for c, n in zip(rng.sample(COLORS, 5), rng.sample(NAMES, 5))][:rng.randint(2, 5)]
+    table = {f"the {name}": _position(rng) for name in names}
+    seen = ", ".join(f"a {name} at {pos}" for name, pos in zip(names, table.values()))
+    question, answer = rng.choice((_lookup, _repeat, _reverse))(rng, table)
+    return f"I can see {seen}.\n{question}", answer
+
+
+def _history(rng: random.Random) -> tuple[str, str]:
+    steps = [history_entry(i, "I will continue.", str(_action(rng)), "Last action was successful.")
+             for i in range(rng.randint(1, 3))]
+    k = rng.randrange(len(steps))
+    question = rng.choice((f"What was the action of step {k}?", "What was the last action?"))
+    answer = steps[k if "step" in question else -1]["action"]
+    return f"interaction_history: {json.dumps(steps)}\n{question}", answer
+
+
+def reading_samples(count: int, seed: int = 0) -> list[Sample]:
+    """``count`` text-only samples, the same for the same arguments."""
+    rng = random.Random(seed)
+    samples = []
+    for i in range(count):
+        kind = rng.choice((_numbered, _named, _history))
+        user, response = kind(rng)
+        samples.append(Sample(READING, "", user, None, response, subtype=kind.__name__[1:], step=i))
+    return samples
