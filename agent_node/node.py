@@ -70,9 +70,10 @@ class AgentNode(Node):
         self.tasks: dict[str, object] = {}
         self.waiting: dict[str, list[ObservationMsg]] = {}
         self.answered: collections.deque = collections.deque(maxlen=64)
-        self.pub = self.create_publisher(topics.message_types()[topics.ACTION], topics.ACTION, topics.QOS[topics.ACTION])
         self.create_subscription(TaskInfoMsg, topics.TASK_INFO, self.on_task, topics.QOS[topics.TASK_INFO])
         self.create_subscription(ObservationMsg, topics.OBSERVATION, self.on_observation, topics.QOS[topics.OBSERVATION])
+        # Last: clients take a publisher on `action` to mean the actor is ready to be sent observations.
+        self.pub = self.create_publisher(topics.message_types()[topics.ACTION], topics.ACTION, topics.QOS[topics.ACTION])
         self.get_logger().info(f"policy loaded from {model}")
 
     def on_task(self, msg: TaskInfoMsg) -> None:

@@ -46,6 +46,9 @@ def _join(namespace: str, name: str) -> str:
     return f"{namespace.rstrip('/')}/{name}" if namespace else name
 
 
+DISCOVERY_SETTLE_S = 1.0  # margin for discovery between the driver's and the actor's participants (s)
+
+
 class EpisodeClient:
     """A small node of its own, spun in a background thread, so callers can block on episodes."""
 
@@ -82,6 +85,10 @@ class EpisodeClient:
                 if time.monotonic() > deadline:
                     raise EpisodeError(f"nothing publishes {_join(self.namespace, name)} after {timeout:.0f} s")
                 time.sleep(0.05)
+        # Seeing the actor's endpoints here does not mean the driver's participant has matched them yet, and
+        # observations are not latched: without this pause the first observation of the first episode was
+        # sometimes published before the agent's subscription was matched, and the episode stalled.
+        time.sleep(DISCOVERY_SETTLE_S)
 
     def reset(self, subset: str, index: int, split: str = "eval", seed: int = 0, timeout: float = 60.0):
         request = Reset.Request(subset=subset, index=index, split=split, seed=seed)
