@@ -3,8 +3,8 @@
 1. collect scripted demonstrations through the ROS graph into a bag (sim + expert + reward + recorder);
 2. build the tiny Qwen2.5-VL-architecture model offline and run Embodied Prior Learning on the raw
    trajectories read back from that bag;
-3. run the untrained and the EPL-trained model as the agent node through the graph on evaluation
-   episodes and print the success table.
+3. run the untrained and the EPL-trained model as the agent node through the graph, on the demonstrated
+   (seen) training episodes and on held-out evaluation episodes, and print the success table.
 Every budget is a flag; the defaults fit in about 15 minutes on 2 cores.
 """
 from __future__ import annotations
@@ -18,6 +18,7 @@ from era_ros.report import report
 
 
 def run(args) -> int:
+    args.seen_episodes = min(args.seen_episodes, args.train_episodes)  # only demonstrated episodes are "seen"
     from agent_node.tiny_model import init_tiny_model
     from era_ros.collect import collect
     from trainer.datasets import build_prior, load_episodes
@@ -48,35 +49,51 @@ def run(args) -> int:
         say(f"   loss {result.first_loss:.3f} -> {result.final_loss:.3f} in {result.steps} steps "
             f"({result.seconds:.0f} s, {result.samples_per_second:.1f} samples/s)")
 
-    say(f"3/3 evaluating on {args.eval_episodes} {args.subset} evaluation episodes through the graph")
+    say(f"3/3 evaluating through the graph: {args.seen_episodes} of the demonstrated (seen) {args.subset} episodes, "
+        f"then {args.eval_episodes} evaluation episodes of " + ", ".join(args.eval_subsets))
     models = {"untrained": str(model0), **{f"EPL ({p})": str(work / f"epl_{p}") for p in args.priors}}
-    results = {name: evaluate(path, args.suite, [args.subset], args.eval_episodes, args.image_size,
-                              namespace=f"/demo_eval{i}", max_new_tokens=args.max_new_tokens,
-                              progress=lambda line: say("   " + line), workdir=work / f"eval{i}")
-               for i, (name, path) in enumerate(models.items())}
-    rows = [[name, f"{r['subsets'][args.subset]['success']}/{r['subsets'][args.subset]['episodes']}",
-             f"{r['subsets'][args.subset]['success_rate']:.0%}", r["subsets"][args.subset]["mean_return"]]
+    results = {}
+    for i, (name, path) in enumerate(models.items()):
+        runs = {}
+        if args.seen_episodes:
+            runs["seen"] = evaluate(path, args.suite, [args.subset], args.seen_episodes, args.image_size,
+                                    namespace=f"/demo_seen{i}", max_new_tokens=args.max_new_tokens, split="train",
+                                    progress=lambda line: say("   " + line), workdir=work / f"seen{i}")
+        if args.eval_episodes:
+            runs["eval"] = evaluate(path, args.suite, args.eval_subsets, args.eval_episodes, args.image_size,
+                                    namespace=f"/demo_eval{i}", max_new_tokens=args.max_new_tokens,
+                                    progress=lambda line: say("   " + line), workdir=work / f"eval{i}")
+        results[name] = runs
+    columns = ([("seen", args.subset, f"demonstrated {args.subset}")] if args.seen_episodes else []) + \
+        [("eval", s, s) for s in args.eval_subsets if args.eval_episodes]
+    rows = [[name] + [f"{r[k]['subsets'][s]['success']}/{r[k]['subsets'][s]['episodes']} "
+                      f"({r[k]['subsets'][s]['mean_return']:+.1f})" for k, s, _ in columns]
             for name, r in results.items()]
     data_out = {"collect": collected, "epl": {p: {"first_loss": r.first_loss, "final_loss": r.final_loss,
                                                  "steps": r.steps, "seconds": r.seconds} for p, r in trained.items()},
                 "eval": results, "wall_s": time.monotonic() - start, "workdir": str(work)}
     (work / "results.json").write_text(json.dumps(data_out, indent=2, default=str) + "\n")
-    report(f"ERA demo ({args.suite} level, '{args.subset}' subset, {data_out['wall_s'] / 60:.1f} min; results in {work})",
-           ["agent", "success", "rate", "mean return"], rows, data_out, args.json)
+    report(f"ERA demo ({args.suite} level, {data_out['wall_s'] / 60:.1f} min; results in {work}). Success "
+           f"(mean return) on the demonstrated training episodes and on held-out evaluation episodes",
+           ["agent"] + [c[2] for c in columns], rows, data_out, args.json)
     return 0
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("demo", help="the main job end to end on the embedded default (make demo)",
                               description=__doc__ + "\nJSON keys: collect, epl{prior: {first_loss, final_loss, "
-                              "steps, seconds}}, eval{agent: era eval result}, wall_s, workdir.",
+                              "steps, seconds}}, eval{agent: {seen, eval: era eval result}}, wall_s, workdir.",
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--suite", choices=["low", "high"], default="low", help="task level")
     p.add_argument("--subset", default="base", help="subset to train and evaluate on")
     p.add_argument("--priors", nargs="+", default=["raw"], choices=["raw", "traj_aug"],
                    help="EPL runs to compare (each trains its own copy of the model)")
     p.add_argument("--train-episodes", type=int, default=60, help="expert demonstrations to collect")
-    p.add_argument("--eval-episodes", type=int, default=10, help="evaluation episodes per agent")
+    p.add_argument("--seen-episodes", type=int, default=10,
+                   help="demonstrated training episodes replayed per agent (the layouts EPL saw; 0: skip)")
+    p.add_argument("--eval-episodes", type=int, default=10, help="held-out evaluation episodes per agent and subset")
+    p.add_argument("--eval-subsets", nargs="+", default=["base"],
+                   help="subsets of the held-out evaluation (base is seen in training; the others test generalisation)")
     p.add_argument("--size", default="s", help="tiny model size preset (xs, s, m)")
     p.add_argument("--image-size", type=int, default=112, help="camera and model image side in pixels")
     p.add_argument("--train-steps", type=int, default=300, help="EPL optimizer steps per run (full cosine schedule)")
