@@ -118,8 +118,9 @@ def _epl(args) -> int:
     cfg = EPLConfig(**{f.name: getattr(args, f.name) for f in dataclasses.fields(EPLConfig)})
     if args.corpus == "reading":
         from trainer.reading import reading_samples
+        from trainer.sample import READING
 
-        data = {cfg.curriculum: reading_samples(args.samples, args.corpus_seed)}
+        data = {READING: reading_samples(args.samples, args.corpus_seed)}
     else:
         data = load_samples(args.data) if args.data else samples_from_bags(args.bags, args.external, cfg.curriculum)
     result = train(cfg, data)

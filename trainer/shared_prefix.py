@@ -45,11 +45,11 @@ class SharedPrefixLM(nn.Module):
     def forward(self, input_ids, attention_mask, mm_token_type_ids=None, pixel_values=None,
                 image_grid_thw=None) -> tuple[torch.Tensor, int]:
         batch = input_ids.shape[0]
-        n = common_prefix_length(input_ids, attention_mask, mm_token_type_ids)
         # The last token is kept out of the prefix so the suffix is never empty.
-        n = min(n, input_ids.shape[1] - 1)
+        n = min(common_prefix_length(input_ids, attention_mask, mm_token_type_ids), input_ids.shape[1] - 1) \
+            if self.enabled and batch > 1 else 0
         images = {"pixel_values": pixel_values, "image_grid_thw": image_grid_thw} if pixel_values is not None else {}
-        if not self.enabled or batch == 1 or n < self.min_prefix:
+        if n < self.min_prefix:
             return self.model(input_ids=input_ids, attention_mask=attention_mask, mm_token_type_ids=mm_token_type_ids,
                               use_cache=False, **images).logits, 0
         positions = None

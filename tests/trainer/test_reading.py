@@ -29,10 +29,10 @@ def test_every_response_is_copied_from_its_prompt():
         question = s.user.splitlines()[-1]
         context = s.user[:-len(question)]
         if question.startswith("Which one is at"):
-            # A key of the context: "object 3", or a named object, written "a <name> at" in the prompt.
-            assert s.response.removeprefix("the ") in context, s
-            key_value = numbers(question)
-            assert key_value, s
+            # The key that holds the asked position: '"object 3": [..]' in a table, 'a <name> at [..]' in a sentence.
+            position = str(numbers(question))
+            assert (f'"{s.response}": {position}' in context
+                    or f"a {s.response.removeprefix('the ')} at {position}" in context), s
         elif question == "List every position in order.":
             positions = [json.loads(f"[{p}]") for p in re.findall(r"\[([\d, ]+)\]", context)]
             assert json.loads(f"[{s.response}]") == positions, s
