@@ -47,7 +47,9 @@ class AgentNodeConfig:
     tiny_size: str = field(default="s", metadata={"help": "size preset of the embedded default (xs, s, m)"})
     device: str = field(default="auto", metadata={"help": "torch device (auto, cpu, cuda, cuda:1, ...)"})
     dtype: str = field(default="auto", metadata={"help": "weight dtype (auto, float32, bfloat16, float16)"})
-    max_new_tokens: int = field(default=256, metadata={"help": "response length limit per turn"})
+    max_new_tokens: int = field(default=512, metadata={
+        "help": "response length limit per turn (a low-level first turn with its plan is up to ~370 tokens of "
+                "the tiny tokenizer; a cut-off response has no action)"})
     temperature: float = field(default=0.0, metadata={"help": "sampling temperature; 0 = greedy"})
     top_p: float = field(default=1.0, metadata={"help": "nucleus sampling mass (1 = off)"})
     seed: int = field(default=-1, metadata={"help": "sampling seed per turn (-1: do not reseed)"})

@@ -2,7 +2,8 @@
 
 1. collect scripted demonstrations through the ROS graph into a bag (sim + expert + reward + recorder);
 2. build the tiny Qwen2.5-VL-architecture model offline and run Embodied Prior Learning on the raw
-   trajectories read back from that bag;
+   trajectories read back from that bag (the defaults fit the xs model to all 10 demonstrations: a random
+   initialisation can memorise those layouts on a CPU, not generalise to new ones);
 3. run the untrained and the EPL-trained model as the agent node through the graph, on the demonstrated
    (seen) training episodes and on held-out evaluation episodes, and print the success table.
 Every budget is a flag; the defaults fit in about 15 minutes on 2 cores.
@@ -24,6 +25,7 @@ def run(args) -> int:
     from trainer.datasets import build_prior, load_episodes
     from trainer.epl import EPLConfig, train
     from trainer.evaluate import evaluate
+    from transformers import AutoTokenizer
 
     work = Path(args.workdir or f"runs/demo_{time.strftime('%Y%m%d_%H%M%S')}")
     work.mkdir(parents=True, exist_ok=True)
@@ -38,6 +40,11 @@ def run(args) -> int:
     say(f"   {len(episodes)} episodes -> " + ", ".join(f"{len(v)} {k} samples" for k, v in data.items()))
 
     model0 = init_tiny_model(work / "model_init", size=args.size, image_size=args.image_size, seed=args.seed)
+    if not args.max_new_tokens:  # a limit below the demonstrated responses makes every first turn fail
+        tokenizer = AutoTokenizer.from_pretrained(model0)
+        longest = max(len(tokenizer(s.response)["input_ids"]) for samples in data.values() for s in samples)
+        args.max_new_tokens = longest + longest // 4
+        say(f"   agent response limit: {args.max_new_tokens} tokens (the longest demonstrated response is {longest})")
     trained = {}
     for prior in args.priors:
         say(f"2/3 EPL on the {prior} prior: {args.train_steps} steps (budget {args.train_budget_s:.0f} s)")
@@ -88,19 +95,25 @@ def register(subparsers) -> None:
     p.add_argument("--subset", default="base", help="subset to train and evaluate on")
     p.add_argument("--priors", nargs="+", default=["raw"], choices=["raw", "traj_aug"],
                    help="EPL runs to compare (each trains its own copy of the model)")
-    p.add_argument("--train-episodes", type=int, default=60, help="expert demonstrations to collect")
+    p.add_argument("--train-episodes", type=int, default=10,
+                   help="expert demonstrations to collect (few, so the tiny model can fit every one of them)")
     p.add_argument("--seen-episodes", type=int, default=10,
                    help="demonstrated training episodes replayed per agent (the layouts EPL saw; 0: skip)")
     p.add_argument("--eval-episodes", type=int, default=10, help="held-out evaluation episodes per agent and subset")
     p.add_argument("--eval-subsets", nargs="+", default=["base"],
                    help="subsets of the held-out evaluation (base is seen in training; the others test generalisation)")
-    p.add_argument("--size", default="s", help="tiny model size preset (xs, s, m)")
+    p.add_argument("--size", default="xs", help="tiny model size preset (xs, s, m); xs trains ~3.5x faster than s")
     p.add_argument("--image-size", type=int, default=112, help="camera and model image side in pixels")
-    p.add_argument("--train-steps", type=int, default=300, help="EPL optimizer steps per run (full cosine schedule)")
+    p.add_argument("--train-steps", type=int, default=1000,
+                   help="EPL optimizer steps per run (full cosine schedule); ~290 passes over the 56 samples of 10 raw demonstrations")
     p.add_argument("--train-budget-s", type=float, default=540.0, help="stop EPL early after this many seconds")
     p.add_argument("--batch-size", type=int, default=16, help="EPL batch size")
-    p.add_argument("--lr", type=float, default=1e-3, help="EPL peak learning rate")
-    p.add_argument("--max-new-tokens", type=int, default=160, help="agent response length limit")
+    p.add_argument("--lr", type=float, default=3e-3,
+                   help="EPL peak learning rate (at 1e-3 and 2e-3 the random tiny model had not learnt to copy "
+                        "numbers in the runs of docs/results.md)")
+    p.add_argument("--max-new-tokens", type=int, default=0,
+                   help="agent response length limit (0: the longest demonstrated response + 25 %%; a raw first "
+                        "turn is up to ~370 tokens, a trajectory-augmented one up to ~600)")
     p.add_argument("--seed", type=int, default=0, help="model init and data order seed")
     p.add_argument("--workdir", help="where bags, models and results go (default runs/demo_<time>)")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")

@@ -82,7 +82,7 @@ class EPLConfig:
                 "trajectories), e.g. 1,2"})
     lr: float = field(default=1e-3, metadata={
         "help": "peak learning rate (paper: 1e-5 for the pretrained 3B model; a randomly initialised tiny "
-                "model learns from scratch and needs ~1e-3)"})
+                "model learns from scratch and needs 1e-3 or more: the demo fits xs at 3e-3)"})
     batch_size: int = field(default=16, metadata={
         "help": "global batch in samples per optimizer step, over all processes (paper: 16)"})
     micro_batch_size: int = field(default=8, metadata={

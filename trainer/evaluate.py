@@ -18,7 +18,7 @@ SEEN, UNSEEN = ("base", "complex", "visual"), ("common", "spatial")
 
 
 def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_size: int = 112,
-             namespace: str = "/eval", max_new_tokens: int = 160, first_index: int = 0, progress=print,
+             namespace: str = "/eval", max_new_tokens: int = 512, first_index: int = 0, progress=print,
              workdir: str | Path | None = None, split: str = "eval") -> dict:
     """Run `episodes` episodes of each subset; model "" is the untrained embedded default. ``split="train"``
     replays the training episodes (the very layouts `era collect` recorded for EPL), which measures what
@@ -74,7 +74,8 @@ def register(subparsers) -> None:
                    help="episode list: the fixed evaluation episodes, or the training episodes EPL saw")
     p.add_argument("--first-index", type=int, default=0, help="first episode index of each subset")
     p.add_argument("--image-size", type=int, default=112, help="camera image side (match the model's training)")
-    p.add_argument("--max-new-tokens", type=int, default=160, help="agent response length limit")
+    p.add_argument("--max-new-tokens", type=int, default=512,
+                   help="agent response length limit (the agent node's default; a cut-off response has no action)")
     p.add_argument("-o", "--output", help="also write the JSON result to this file")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     p.set_defaults(func=run)
