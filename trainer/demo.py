@@ -6,7 +6,7 @@
    initialisation can memorise those layouts on a CPU, not generalise to new ones);
 3. run the untrained and the EPL-trained model as the agent node through the graph, on the demonstrated
    (seen) training episodes and on held-out evaluation episodes, and print the success table.
-Every budget is a flag; the defaults fit in about 15 minutes on 2 cores.
+Every budget is a flag; the defaults take about 11 minutes on 2 cores.
 """
 from __future__ import annotations
 
