@@ -18,12 +18,13 @@ SEEN, UNSEEN = ("base", "complex", "visual"), ("common", "spatial")
 
 
 def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_size: int = 112,
-             namespace: str = "/eval", max_new_tokens: int = 512, first_index: int = 0, progress=print,
+             namespace: str = "/eval", max_new_tokens: int | None = None, first_index: int = 0, progress=print,
              workdir: str | Path | None = None, split: str = "eval") -> dict:
     """Run `episodes` episodes of each subset; model "" is the untrained embedded default. ``split="train"``
     replays the training episodes (the very layouts `era collect` recorded for EPL), which measures what
     the model learned from its demonstrations apart from how it generalises to new layouts."""
-    agent = {"model": model, "max_new_tokens": max_new_tokens} if model else {"max_new_tokens": max_new_tokens}
+    # Unset values are left to the agent node's own defaults (the embedded model, its response limit).
+    agent = {k: v for k, v in (("model", model), ("max_new_tokens", max_new_tokens)) if v}
     nodes = [{"name": "sim_node", "executable": "era-sim-node", "parameters": {"suite": suite, "image_size": image_size}},
              {"name": "agent_node", "executable": "era-agent-node", "parameters": agent},
              {"name": "reward_node", "executable": "era-reward-node"}]
@@ -74,8 +75,8 @@ def register(subparsers) -> None:
                    help="episode list: the fixed evaluation episodes, or the training episodes EPL saw")
     p.add_argument("--first-index", type=int, default=0, help="first episode index of each subset")
     p.add_argument("--image-size", type=int, default=112, help="camera image side (match the model's training)")
-    p.add_argument("--max-new-tokens", type=int, default=512,
-                   help="agent response length limit (the agent node's default; a cut-off response has no action)")
+    p.add_argument("--max-new-tokens", type=int, default=None,
+                   help="agent response length limit (default: the agent node's; a cut-off response has no action)")
     p.add_argument("-o", "--output", help="also write the JSON result to this file")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     p.set_defaults(func=run)
