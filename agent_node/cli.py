@@ -10,6 +10,8 @@ import sys
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
+from era_ros.cli.report import add_report_command, report  # noqa: E402  (no heavy imports)
+
 
 def register(subparsers) -> None:
     # Heavy imports (torch, transformers) wait for the command itself: every `era` call loads all verbs.
@@ -21,10 +23,13 @@ def register(subparsers) -> None:
     init.add_argument("--size", default="s", help="size preset: xs, s or m (docs/models.md)")
     init.add_argument("--seed", type=int, default=0, help="seed of the weight initialisation")
     init.add_argument("--image-size", type=int, default=112,
-                      help="camera images are resized to about this side (112 -> 16 image tokens, 224 -> 64)")
+                      help="camera images are resized to about this side (sets the image tokens per prompt)")
     init.set_defaults(func=_init)
 
-    gen = sub.add_parser("generate", help="generate one response to a synthetic prompt and report tokens/s")
+    gen = add_report_command(sub, "generate", _generate, "generate one response to a synthetic prompt and report "
+                             "tokens/s", "Loads a checkpoint as the agent node does and times generation alone.",
+                             "model, level, device, threads, params, prompt_tokens, new_tokens, runs, seconds, "
+                             "tokens_per_s, best_tokens_per_s.")
     gen.add_argument("dir", help="model folder (tiny default or a Qwen2.5-VL checkpoint)")
     gen.add_argument("--level", choices=("low", "high"), default="low")
     gen.add_argument("--device", default="auto")
@@ -36,8 +41,6 @@ def register(subparsers) -> None:
     gen.add_argument("--image-size", type=int, default=224, help="side of the synthetic camera image (pixels)")
     gen.add_argument("--repeat", type=int, default=1,
                      help="generate this many times and report the median and best speed (shared machines)")
-    gen.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    gen.set_defaults(func=_generate)
 
 
 def _init(args) -> int:
@@ -61,7 +64,6 @@ def _generate(args) -> int:
     from agent_node.hf_backend import HFPolicy, HFPolicyConfig
     from agent_node.policy import Prompt, SamplingOptions
     from agent_node.tiny_model import sample_dialogue
-    from era_ros.report import report
     from transformers.utils.logging import disable_progress_bar
 
     disable_progress_bar()

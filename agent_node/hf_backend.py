@@ -1,7 +1,9 @@
 """Hugging Face backend: any Qwen2.5-VL checkpoint folder, the tiny default and Qwen2.5-VL-3B alike.
 
 One code path for both, so what is tested on the tiny model on a CPU is what runs on a GPU with the
-real model: the folder's own chat template and processor, the same decode and the same log-probs.
+real model: the folder's own chat template, image processor and tokenizer, the same decode and the same
+log-probs. Only stock transformers classes load a folder, so the folders this backend writes open in a
+user's own script with `AutoProcessor` and `AutoModelForImageTextToText`.
 """
 from __future__ import annotations
 
@@ -12,26 +14,28 @@ from pathlib import Path
 
 import PIL.Image  # noqa: F401  (Pillow: the only image backend without torchvision; fail here, clearly)
 import torch
-from transformers import BatchFeature, GenerationConfig, Qwen2_5_VLForConditionalGeneration, Qwen2_5_VLProcessor
+from transformers import AutoTokenizer, BatchFeature, GenerationConfig, PaddleOCRVLProcessor
+from transformers import Qwen2_5_VLForConditionalGeneration
 
 from agent_node.policy import Generation, Policy, Prompt, SamplingOptions, sampling_logprobs
-from era_ros.response import SPECIAL_TOKENS as ERA_TOKENS
+from era_ros.agent_framework.response import SPECIAL_TOKENS as ERA_TOKENS
 
 DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "float16": torch.float16}
+IMAGE_TOKEN = "<|image_pad|>"   # Qwen2.5-VL's image placeholder
 
 
-class ImageTextProcessor(Qwen2_5_VLProcessor):
-    """The Qwen2.5-VL processor without its video processor.
+def load_processor(folder: str | Path) -> PaddleOCRVLProcessor:
+    """Qwen2.5-VL's image and text processing, without its video processor.
 
-    The video processor needs torchvision, whose PyPI wheels are CUDA builds that cannot load next to the
-    CPU torch. Leaving `video_processor` out of the signature drops it from the processor's attributes,
-    so saving and loading skip it too. `AutoProcessor` would silently return only the tokenizer for a
-    folder saved this way: load with this class.
+    `Qwen2_5_VLProcessor` always loads a video processor, and every transformers video processor needs
+    torchvision, whose PyPI wheels are CUDA builds that cannot load next to the CPU torch.
+    `PaddleOCRVLProcessor` is the stock processor with Qwen2-VL's image rule (one placeholder per merged
+    patch of `image_grid_thw`) and no video processor, so a folder saved with it opens with plain
+    `AutoProcessor`. It takes the placeholder from the tokenizer, which a stock Qwen2.5-VL checkpoint does
+    not name: naming it here loads both kinds of folder the same way.
     """
-
-    def __init__(self, image_processor=None, tokenizer=None, chat_template=None, **kwargs):
-        super().__init__(image_processor=image_processor, tokenizer=tokenizer, chat_template=chat_template,
-                         **kwargs)
+    tokenizer = AutoTokenizer.from_pretrained(folder, image_token=IMAGE_TOKEN)
+    return PaddleOCRVLProcessor.from_pretrained(folder, tokenizer=tokenizer)
 
 
 @dataclass
@@ -60,10 +64,10 @@ class HFPolicy(Policy):
         self.device = torch.device(("cuda" if torch.cuda.is_available() else "cpu") if cfg.device == "auto"
                                    else cfg.device)
         if self.device.type == "cpu":
-            # Denormal floats make CPU matmuls 5-10x slower on this class of machine (docs/models.md).
+            # Denormal floats (random-init and early-training weights) slow CPU matmuls badly (docs/models.md).
             torch.set_flush_denormal(True)
         dtype = DTYPES[cfg.dtype] if cfg.dtype != "auto" else (torch.float32 if self.device.type == "cpu" else "auto")
-        self.processor = ImageTextProcessor.from_pretrained(cfg.model)
+        self.processor = load_processor(cfg.model)
         self.model = Qwen2_5_VLForConditionalGeneration.from_pretrained(
             cfg.model, dtype=dtype, attn_implementation=cfg.attn_implementation).to(self.device).eval()
         if cfg.add_era_tokens:

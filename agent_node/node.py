@@ -2,14 +2,14 @@
 
 A thin shell over agent_node.agent.Agent. An unusable output is published anyway (parse_ok false, with
 the reason) so the driver answers with feedback and the reward node penalises it; the node keeps going.
-Without a `model` parameter it uses the embedded tiny default, created once under ERA_HOME.
+Without `policy.model` it uses the embedded tiny default, created once under ERA_HOME.
 """
 from __future__ import annotations
 
 import collections
 import os
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from era_msgs.msg import Observation as ObservationMsg
@@ -19,9 +19,9 @@ from rclpy.node import Node
 from agent_node.agent import Agent
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import SamplingOptions
-from era_ros import convert, topics
-from era_ros.context import ContextConfig
-from era_ros.node_runtime import declare_config, run_node
+from era_ros.contract import convert, topics
+from era_ros.agent_framework.context import ContextConfig
+from era_ros.graph.node_runtime import declare_config, run_node
 
 
 KEEP_TASKS = 16
@@ -43,32 +43,25 @@ def default_model_dir(size: str) -> Path:
 
 @dataclass
 class AgentNodeConfig:
-    model: str = field(default="", metadata={"help": "Qwen2.5-VL checkpoint folder; empty = the embedded tiny default"})
+    """The node's parameters nest the cores' own configs: ``-p policy.model:=DIR``,
+    ``-p sampling.temperature:=0.7``, ``-p context.history_steps:=none`` (the full history)."""
+
+    policy: HFPolicyConfig = field(default_factory=HFPolicyConfig, metadata={
+        "help": "the VLM backend; an empty policy.model means the embedded tiny default"})
     tiny_size: str = field(default="s", metadata={"help": "size preset of the embedded default (xs, s, m)"})
-    device: str = field(default="auto", metadata={"help": "torch device (auto, cpu, cuda, cuda:1, ...)"})
-    dtype: str = field(default="auto", metadata={"help": "weight dtype (auto, float32, bfloat16, float16)"})
-    max_new_tokens: int = field(default=512, metadata={
-        "help": "response length limit per turn (a low-level first turn with its plan is up to ~370 tokens of "
-                "the tiny tokenizer; a cut-off response has no action)"})
-    temperature: float = field(default=0.0, metadata={"help": "sampling temperature; 0 = greedy"})
-    top_p: float = field(default=1.0, metadata={"help": "nucleus sampling mass (1 = off)"})
-    seed: int = field(default=-1, metadata={"help": "sampling seed per turn (-1: do not reseed)"})
-    history_steps: int = field(default=1, metadata={
-        "help": "turns kept in interaction_history: 1 = ERA self-summarization, -1 = full history"})
-    keep_reflection: bool = field(default=True, metadata={"help": "keep reasoning_and_reflection in the history"})
+    sampling: SamplingOptions = field(default_factory=SamplingOptions, metadata={
+        "help": "decoding of each turn's response; greedy by default"})
+    context: ContextConfig = field(default_factory=ContextConfig, metadata={
+        "help": "what of the past enters interaction_history; ERA's self-summarization by default"})
 
 
 class AgentNode(Node):
     def __init__(self):
         super().__init__("agent_node")
         cfg = declare_config(self, AgentNodeConfig)
-        model = cfg.model or str(default_model_dir(cfg.tiny_size))
-        self.policy = HFPolicy(HFPolicyConfig(model=model, device=cfg.device, dtype=cfg.dtype))
-        self.agent = Agent(self.policy,
-                           ContextConfig(history_steps=None if cfg.history_steps < 0 else cfg.history_steps,
-                                         keep_reflection=cfg.keep_reflection),
-                           SamplingOptions(max_new_tokens=cfg.max_new_tokens, temperature=cfg.temperature,
-                                           top_p=cfg.top_p, seed=None if cfg.seed < 0 else cfg.seed))
+        model = cfg.policy.model or str(default_model_dir(cfg.tiny_size))
+        self.policy = HFPolicy(replace(cfg.policy, model=model))
+        self.agent = Agent(self.policy, cfg.context, cfg.sampling)
         self.tasks: dict[str, object] = {}
         self.waiting: dict[str, list[ObservationMsg]] = {}
         self.answered: collections.deque = collections.deque(maxlen=64)

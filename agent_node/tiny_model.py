@@ -7,7 +7,10 @@ Nothing is downloaded. `init_tiny_model` trains a byte-level BPE tokenizer on te
 model (EPL fine-tuning, PPO) can therefore run end to end on a laptop, just with a weaker model.
 
 The tokenizer differs from Qwen's on purpose: digits are grouped up to three at a time, so every integer
-an action can contain (0..120) is a single token and an action vector is 7 number tokens, not ~17 digits.
+an action can contain (0..120) is a single token and an action vector costs one token per number.
+
+The folder holds only stock transformers classes (`PaddleOCRVLProcessor`, see `hf_backend.load_processor`),
+so a user's own script opens it with `AutoProcessor` and `AutoModelForImageTextToText`.
 """
 from __future__ import annotations
 
@@ -21,16 +24,18 @@ import PIL.Image  # noqa: F401  (Pillow: the only image backend without torchvis
 import torch
 from tokenizers import Regex, Tokenizer, decoders, normalizers, pre_tokenizers, trainers
 from tokenizers.models import BPE
-from transformers import GenerationConfig, PreTrainedTokenizerFast, Qwen2_5_VLConfig
+from transformers import GenerationConfig, PaddleOCRVLProcessor, PreTrainedTokenizerFast, Qwen2_5_VLConfig
 from transformers import Qwen2_5_VLForConditionalGeneration
 from transformers.models.qwen2_vl.image_processing_pil_qwen2_vl import Qwen2VLImageProcessorPil
+from transformers.utils.chat_template_utils import render_jinja_template
 
-from agent_node.hf_backend import ImageTextProcessor
-from era_ros import prompts
-from era_ros.action_space import ANGLE_RANGE, COLORS, POSITION_RANGE, Skill
-from era_ros.interfaces import HIGH, LOW, ObjectState
-from era_ros.response import SPECIAL_TOKENS as ERA_TOKENS
-from era_ros.response import ThoughtFields, format_response, format_skill_action, format_thought, format_vector_action
+from agent_node.hf_backend import IMAGE_TOKEN
+from era_ros.agent_framework import prompts
+from era_ros.contract.action_space import ANGLE_RANGE, COLORS, POSITION_RANGE, SKILL_NAMES, Skill, skill_name
+from era_ros.contract.action_space import skill_takes_object
+from era_ros.contract.messages import HIGH, LOW, ObjectState
+from era_ros.agent_framework.response import SPECIAL_TOKENS as ERA_TOKENS
+from era_ros.agent_framework.response import ThoughtFields, format_response, format_skill_action, format_thought, format_vector_action
 
 
 # Qwen2.5-VL's own special tokens, so the tiny folder is laid out like a real checkpoint.
@@ -45,8 +50,9 @@ MAX_INTEGER_TOKEN = max(POSITION_RANGE[1], ANGLE_RANGE[1])
 PRETOKENIZE_REGEX = (r"""(?i:'s|'t|'re|'ve|'m|'ll|'d)|[^\r\n\p{L}\p{N}]?\p{L}+|\p{N}{1,3}"""
                      r"""| ?[^\s\p{L}\p{N}]+[\r\n]*|\s*[\r\n]+|\s+(?!\S)|\s+""")
 
-# The Qwen2-VL conversation layout: string or multimodal content, one vision block per image. No newline may
-# follow a block tag (transformers renders with trim_blocks).
+# The Qwen2-VL conversation layout, the only definition of it here (the tokenizer corpus is rendered from it):
+# string or multimodal content, one vision block per image. No newline may follow a block tag (transformers
+# renders with trim_blocks).
 CHAT_TEMPLATE = (
     "{% for message in messages %}"
     "{% if loop.first and message['role'] != 'system' %}"
@@ -105,25 +111,24 @@ class TinyModelConfig:
 
     size: str = field(default="s", metadata={"help": f"size preset, one of {sorted(SIZES)}"})
     image_size: int = field(default=112, metadata={
-        "help": "images are resized to about image_size^2 pixels (multiple of 28): 112 -> 16 image tokens, "
-                "224 -> 64"})
+        "help": "images are resized to about image_size^2 pixels (a multiple of 28), which sets how many "
+                "image tokens a prompt holds"})
     seed: int = field(default=0, metadata={"help": "seed of the weight initialisation"})
     vocab_size: int = field(default=2048, metadata={"help": "BPE vocabulary size, special tokens included"})
     corpus_samples: int = field(default=4000, metadata={
         "help": "synthetic prompt/response samples the tokenizer is trained on (corpus seed is fixed)"})
     max_position_embeddings: int = field(default=8192, metadata={
-        "help": "longest prompt + response the model is meant for (an EB-ALFRED system prompt with its "
-                "skill set is a few thousand tokens)"})
+        "help": "longest prompt + response the model is meant for (room for an EB-ALFRED system prompt with "
+                "its whole skill set)"})
 
 
 # --------------------------------------------------------------------------------------------------
 # Tokenizer corpus: deterministic synthetic text in the formats the policy reads and writes.
 
 def _skill_set(rng: random.Random) -> list[Skill]:
-    names = ["put down the object in hand", "drop the object in hand"]
+    names = [skill_name(verb) for verb in SKILL_NAMES if not skill_takes_object(verb)]
     for obj in rng.sample(ALFRED_OBJECTS, 24):
-        names += [f"find a {obj}", f"pick up the {obj}", f"open the {obj}", f"close the {obj}",
-                  f"turn on the {obj}", f"turn off the {obj}", f"slice the {obj}"]
+        names += [skill_name(verb, obj) for verb in SKILL_NAMES if skill_takes_object(verb)]
     return [Skill(i, name) for i, name in enumerate(names)]
 
 
@@ -196,6 +201,12 @@ def sample_dialogue(rng: random.Random, level: str) -> tuple[str, str, str]:
     return prompts.system_prompt(level, skills if level == HIGH else None), user, response
 
 
+def _render_chat(messages: list[dict]) -> str:
+    """The text CHAT_TEMPLATE makes of a conversation, rendered by transformers' own renderer (the one
+    apply_chat_template uses), so the corpus cannot drift from the layout the model is prompted with."""
+    return render_jinja_template([messages], chat_template=CHAT_TEMPLATE)[0][0]
+
+
 def tokenizer_corpus(samples: int, seed: int = 0) -> list[str]:
     """Chat-formatted dialogues of both levels; the same text for the same arguments and code."""
     rng = random.Random(seed)
@@ -203,10 +214,11 @@ def tokenizer_corpus(samples: int, seed: int = 0) -> list[str]:
     for i in range(samples):
         level = (LOW, HIGH)[i % 2]
         system, user, response = sample_dialogue(rng, level)
+        head = {"role": "system", "content": system}
+        text = _render_chat([head, {"role": "user", "content": [{"type": "image"}, {"type": "text", "text": user}]},
+                             {"role": "assistant", "content": response}])
         # System prompts are few and long: include each of the first few once, not thousands of times.
-        head = f"<|im_start|>system\n{system}<|im_end|>\n" if i < 8 else ""
-        texts.append(f"{head}<|im_start|>user\n<|vision_start|><|image_pad|><|vision_end|>{user}<|im_end|>\n"
-                     f"<|im_start|>assistant\n{response}<|im_end|>\n")
+        texts.append(text if i < 8 else text.removeprefix(_render_chat([head])))
     # Every integer an action can hold, so each is guaranteed enough counts to become one token.
     texts += [" ".join(str(n) for n in range(MAX_INTEGER_TOKEN + 1))] * 50
     return texts
@@ -226,6 +238,7 @@ def build_tokenizer(cfg: TinyModelConfig) -> PreTrainedTokenizerFast:
     wrapped = PreTrainedTokenizerFast(
         tokenizer_object=tok, bos_token=None, eos_token=EOS, pad_token=PAD, unk_token=None,
         extra_special_tokens=[t for t in SPECIAL_TOKENS if t not in (EOS, PAD)],
+        image_token=IMAGE_TOKEN,  # named, so a processor can find the image placeholder by itself
         model_max_length=cfg.max_position_embeddings)
     wrapped.chat_template = CHAT_TEMPLATE
     split = [n for n in range(MAX_INTEGER_TOKEN + 1) if len(wrapped.encode(str(n))) != 1]
@@ -266,11 +279,11 @@ def model_config(cfg: TinyModelConfig, tokenizer: PreTrainedTokenizerFast) -> Qw
         tie_word_embeddings=True)
 
 
-def build_processor(tokenizer: PreTrainedTokenizerFast, image_size: int) -> ImageTextProcessor:
+def build_processor(tokenizer: PreTrainedTokenizerFast, image_size: int) -> PaddleOCRVLProcessor:
     pixels = image_size * image_size
     image_processor = Qwen2VLImageProcessorPil(size={"shortest_edge": pixels, "longest_edge": pixels},
                                                patch_size=14, temporal_patch_size=2, merge_size=2)
-    return ImageTextProcessor(image_processor=image_processor, tokenizer=tokenizer, chat_template=CHAT_TEMPLATE)
+    return PaddleOCRVLProcessor(image_processor=image_processor, tokenizer=tokenizer, chat_template=CHAT_TEMPLATE)
 
 
 def init_tiny_model(out_dir: str | os.PathLike, size: str = "s", image_size: int = 112, seed: int = 0,

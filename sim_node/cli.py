@@ -1,14 +1,18 @@
 """`era sim experts` (scripted-expert success per subset) and `era bench sim` (reset, action and render
-timings), both printed with era_ros.report so scripts can read the last JSON line."""
+timings), both printed with era_ros.cli.report so scripts can read the last JSON line."""
 from __future__ import annotations
 
 import argparse
 import sys
 import time
 
-from era_ros.report import report
-from sim_node.subsets import EVAL_EPISODES, SUBSETS
+from era_ros.cli.report import add_report_command, report
+from era_ros.contract.subsets import EVAL_EPISODES, SUBSETS
 from sim_node.suites import SUITES, make_simulator
+
+EXPERTS_DOC = "Every scripted expert through the simulator core, no ROS: the ceiling an agent is measured against."
+BENCH_DOC = ("Mean reset, step and render times of expert episodes; a step renders its observation once, so "
+             "the action's own cost is the difference.")
 
 
 
@@ -79,22 +83,21 @@ def bench(args) -> int:
 def register(subparsers) -> None:
     parser = subparsers.add_parser("sim", help="the pybullet simulator core (no ROS)")
     sub = parser.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
-    p = sub.add_parser("experts", help="scripted expert success per subset")
+    p = add_report_command(sub, "experts", experts, "scripted expert success per subset", EXPERTS_DOC,
+                           "{suite: {subset: {episodes, success, success_rate, mean_steps}}}, wall_s. "
+                           "Exit code 1 if a subset is below 95 %.")
     p.add_argument("--suite", choices=SUITES + ("all",), default="all")
     p.add_argument("--subset", choices=SUBSETS + ("all",), default="all")
     p.add_argument("--episodes", type=int, default=EVAL_EPISODES, help="episodes per subset (eval indices 0..N-1)")
     p.add_argument("--split", choices=("eval", "train"), default="eval")
     p.add_argument("--image-size", type=int, default=64, help="observation size (success does not depend on it)")
-    p.add_argument("--json", action="store_true", help="print a JSON object as the last line")
-    p.set_defaults(func=experts)
 
 
 def register_bench(subparsers) -> None:
-    p = subparsers.add_parser("sim", help="simulator reset / action / render timings per suite")
+    p = add_report_command(subparsers, "sim", bench, "simulator reset / action / render timings per suite", BENCH_DOC,
+                           "{suite: {reset_s, step_s, action_s, render_ms, image_size, actions}}.")
     p.add_argument("--episodes", type=int, default=3, help="expert episodes per suite")
     p.add_argument("--image-size", type=int, default=500, help="observation size (the paper's 500)")
-    p.add_argument("--json", action="store_true", help="print a JSON object as the last line")
-    p.set_defaults(func=bench)
 
 
 def main(argv: list[str] | None = None) -> int:

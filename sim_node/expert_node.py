@@ -13,10 +13,10 @@ import sys
 from era_msgs.msg import Observation as ObservationMsg
 from rclpy.node import Node
 
-from era_ros import convert, topics
-from era_ros.interfaces import KIND_SKILL
-from era_ros.node_runtime import run_node
-from era_ros.response import format_response, format_skill_action, format_vector_action, parse_response, to_agent_action
+from era_ros.contract import convert, topics
+from era_ros.contract.messages import KIND_SKILL
+from era_ros.graph.node_runtime import run_node
+from era_ros.agent_framework.response import format_response, format_skill_action, format_vector_action, parse_response, to_agent_action
 from sim_node.node import SimNode
 from sim_node.simulator import ExpertStep
 

@@ -1,29 +1,27 @@
 """Episode frames as PNG files, so a reader (or a bag-less debug session) can see what a policy did.
 
-Pillow is not a dependency of the project; PNG is simple enough to write with zlib from the stdlib.
+Pillow, a dependency already (the VLM image processor needs it), does the encoding.
 """
 from __future__ import annotations
 
-import struct
-import zlib
+import io
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 
 def encode_png(image: np.ndarray) -> bytes:
-    """HxWx3 uint8 rgb -> PNG bytes (8-bit truecolour, no filtering, best compression)."""
+    """HxWx3 uint8 rgb -> PNG bytes, at the best compression: frames are kept, not streamed.
+
+    Other shapes are refused rather than handed on, since Pillow would write them as grey or RGBA images.
+    """
     img = np.ascontiguousarray(image, dtype=np.uint8)
     if img.ndim != 3 or img.shape[2] != 3:
         raise ValueError(f"expected an HxWx3 image, got shape {img.shape}")
-    h, w, _ = img.shape
-    raw = np.concatenate([np.zeros((h, 1), dtype=np.uint8), img.reshape(h, w * 3)], axis=1).tobytes()
-
-    def chunk(tag: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
-
-    header = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)
-    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
+    buffer = io.BytesIO()
+    Image.fromarray(img).save(buffer, format="PNG", compress_level=9)
+    return buffer.getvalue()
 
 
 def save_png(path: str | Path, image: np.ndarray) -> Path:

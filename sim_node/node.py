@@ -1,6 +1,6 @@
 """The pybullet simulator as a ROS 2 environment driver (`era-sim-node`), and the expert beside it.
 
-The ROS side is era_ros.driver.DriverNode (shared with real-robot drivers); this module only picks the
+The ROS side is era_ros.graph.driver_node.DriverNode (shared with real-robot drivers); this module only picks the
 suite and builds the simulator. `era-expert-node` runs the same driver with the scripted expert composed
 into the same process: the expert plans from the simulator's ground truth, which exists only there, but
 it still answers over the real `observation`/`action` topics, so demonstrations are recorded exactly as
@@ -11,9 +11,9 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass, field
 
-from era_ros.driver import DriverNode
-from era_ros.interfaces import LOW
-from era_ros.node_runtime import declare_config, run_node
+from era_ros.graph.driver_node import DriverNode
+from era_ros.contract.messages import LOW
+from era_ros.graph.node_runtime import declare_config, run_node
 from sim_node.suites import make_simulator
 
 

@@ -16,9 +16,10 @@ import numpy as np
 import pybullet as pb
 from pybullet_utils.bullet_client import BulletClient
 
-from era_ros.action_space import Skill
-from era_ros.interfaces import AgentAction, ObjectState, Observation, SimState, TaskInfo
-from sim_node import frames, subsets
+from era_ros.contract.action_space import Skill
+from era_ros.contract.messages import AgentAction, ObjectState, Observation, SimState, TaskInfo
+from era_ros.contract import subsets
+from sim_node import frames
 
 INVALID_PREFIX = "Last action is invalid."
 

@@ -1,7 +1,7 @@
 """The two task suites by level name; imported lazily so a process pays only for the suite it runs."""
 from __future__ import annotations
 
-from era_ros.interfaces import HIGH, LOW
+from era_ros.contract.messages import HIGH, LOW
 
 SUITES = (LOW, HIGH)
 

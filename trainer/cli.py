@@ -3,17 +3,16 @@ per prior and dataset) for the priors our bags and local external files yield.
 
 Token lengths are counted with the tokenizer of a model folder (--model), which is what the paper's
 figures mean; without one an approximate count (words and punctuation marks) is used, and the header says
-which. JSON keys: tokens, episodes, rows[{level, prior, dataset, traj, samples, avg_tokens}], errors.
+which.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Callable
 
-from era_ros.context import approximate_token_count
-from era_ros.interfaces import HIGH, LOW
-from era_ros.report import report
+from era_ros.agent_framework.context import approximate_token_count
+from era_ros.contract.messages import HIGH, LOW
+from era_ros.cli.report import add_report_command, report
 from trainer.datasets import PRIORS, build_prior, load_episodes
 from trainer.priors.env_anchored import SUBTYPES
 from trainer.priors.external import OPENO1, SPACETHINKER, ExternalDataError
@@ -77,11 +76,9 @@ def run_stats(args) -> int:
 def register(subparsers) -> None:
     p = subparsers.add_parser("dataset", help="the embodied prior datasets built from bags")
     sub = p.add_subparsers(dest="dataset_command", metavar="SUBCOMMAND", required=True)
-    s = sub.add_parser("stats", help="the paper's Table 'dataset statistics' for our data",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    s = add_report_command(sub, "stats", run_stats, "the paper's Table 'dataset statistics' for our data",
+                           __doc__, "tokens, episodes, rows[{level, prior, dataset, traj, samples, avg_tokens}], errors.")
     s.add_argument("bags", nargs="+", help="bag folders, or folders holding bags")
     s.add_argument("--external", nargs="+", metavar="FILE",
                    help="local OpenO1-SFT / SpaceThinker files (JSONL, or parquet with pyarrow)")
     s.add_argument("--model", help="model folder whose tokenizer counts the tokens (default: approximate count)")
-    s.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    s.set_defaults(func=run_stats)

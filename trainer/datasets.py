@@ -7,7 +7,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from era_ros.bag_io import Episode, find_bags, read_bags
+from era_ros.bags.reader import Episode, find_bags, read_bags
 from trainer.priors.env_anchored import EnvAnchoredConfig, build_env_anchored
 from trainer.priors.external import ExternalConfig, load_external
 from trainer.priors.raw import TrajectoryConfig, build_raw

@@ -2,26 +2,25 @@
 
 1. collect scripted demonstrations through the ROS graph into a bag (sim + expert + reward + recorder);
 2. build the tiny Qwen2.5-VL-architecture model offline and run Embodied Prior Learning on the raw
-   trajectories read back from that bag (the defaults fit the xs model to all 10 demonstrations: a random
-   initialisation can memorise those layouts on a CPU, not generalise to new ones);
+   trajectories read back from that bag (the defaults fit the smallest model to a few demonstrations: a
+   random initialisation can memorise those layouts on a CPU, not yet generalise to new ones);
 3. run the untrained and the EPL-trained model as the agent node through the graph, on the demonstrated
    (seen) training episodes and on held-out evaluation episodes, and print the success table.
-Every budget is a flag; the defaults take about 11 minutes on 2 cores.
+Every budget is a flag; docs/results.md has the measured length of a default run.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from pathlib import Path
 
-from era_ros.report import report
+from era_ros.cli.report import add_report_command, report
 
 
 def run(args) -> int:
     args.seen_episodes = min(args.seen_episodes, args.train_episodes)  # only demonstrated episodes are "seen"
     from agent_node.tiny_model import init_tiny_model
-    from era_ros.collect import collect
+    from trainer.collect import collect
     from trainer.datasets import build_prior, load_episodes
     from trainer.epl import EPLConfig, train
     from trainer.evaluate import evaluate
@@ -87,10 +86,9 @@ def run(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("demo", help="the main job end to end on the embedded default (make demo)",
-                              description=__doc__ + "\nJSON keys: collect, epl{prior: {first_loss, final_loss, "
-                              "steps, seconds}}, eval{agent: {seen, eval: era eval result}}, wall_s, workdir.",
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_report_command(subparsers, "demo", run, "the main job end to end on the embedded default (make demo)",
+                           __doc__, "collect, epl{prior: {first_loss, final_loss, steps, seconds}}, "
+                           "eval{agent: {seen, eval: era eval result}}, wall_s, workdir.")
     p.add_argument("--suite", choices=["low", "high"], default="low", help="task level")
     p.add_argument("--subset", default="base", help="subset to train and evaluate on")
     p.add_argument("--priors", nargs="+", default=["raw"], choices=["raw", "traj_aug"],
@@ -102,19 +100,17 @@ def register(subparsers) -> None:
     p.add_argument("--eval-episodes", type=int, default=10, help="held-out evaluation episodes per agent and subset")
     p.add_argument("--eval-subsets", nargs="+", default=["base"],
                    help="subsets of the held-out evaluation (base is seen in training; the others test generalisation)")
-    p.add_argument("--size", default="xs", help="tiny model size preset (xs, s, m); xs trains ~3.5x faster than s")
+    p.add_argument("--size", default="xs", help="tiny model size preset (xs, s, m); the smallest trains fastest")
     p.add_argument("--image-size", type=int, default=112, help="camera and model image side in pixels")
     p.add_argument("--train-steps", type=int, default=1000,
-                   help="EPL optimizer steps per run (full cosine schedule); ~290 passes over the 56 samples of 10 raw demonstrations")
+                   help="EPL optimizer steps per run (full cosine schedule); enough passes over the default demonstrations to fit them")
     p.add_argument("--train-budget-s", type=float, default=540.0, help="stop EPL early after this many seconds")
     p.add_argument("--batch-size", type=int, default=16, help="EPL batch size")
     p.add_argument("--lr", type=float, default=3e-3,
-                   help="EPL peak learning rate (at 1e-3 and 2e-3 the random tiny model had not learnt to copy "
-                        "numbers in the runs of docs/results.md)")
+                   help="EPL peak learning rate (lower rates had not taught the random tiny model to copy numbers "
+                        "in the runs of docs/results.md)")
     p.add_argument("--max-new-tokens", type=int, default=0,
-                   help="agent response length limit (0: the longest demonstrated response + 25 %%; a raw first "
-                        "turn is up to ~370 tokens, a trajectory-augmented one up to ~600)")
+                   help="agent response length limit (0: the longest demonstrated response + 25 %%, so no "
+                        "demonstrated turn is cut off before its action)")
     p.add_argument("--seed", type=int, default=0, help="model init and data order seed")
     p.add_argument("--workdir", help="where bags, models and results go (default runs/demo_<time>)")
-    p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    p.set_defaults(func=run)

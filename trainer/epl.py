@@ -23,18 +23,17 @@ import os
 import random
 import shutil
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-import PIL.Image
-import PIL.ImageDraw
 import torch
 import torch.distributed as dist
 import torch.nn.functional as F
 from torch.nn.parallel import DistributedDataParallel
+from torch.optim.lr_scheduler import LambdaLR
 from tqdm import tqdm
 from transformers import get_cosine_schedule_with_warmup
 
@@ -82,7 +81,7 @@ class EPLConfig:
                 "trajectories), e.g. 1,2"})
     lr: float = field(default=1e-3, metadata={
         "help": "peak learning rate (paper: 1e-5 for the pretrained 3B model; a randomly initialised tiny "
-                "model learns from scratch and needs 1e-3 or more: the demo fits xs at 3e-3)"})
+                "model learns from scratch and needs a far higher one, see docs/results.md)"})
     batch_size: int = field(default=16, metadata={
         "help": "global batch in samples per optimizer step, over all processes (paper: 16)"})
     micro_batch_size: int = field(default=8, metadata={
@@ -104,10 +103,10 @@ class EPLConfig:
         "help": "with freeze_vision, keep training the patch merger (the vision-to-text projector)"})
     shared_prefix: bool = field(default=True, metadata={
         "help": "run the system prompt, common to every sample of a batch, once per micro-batch instead of once "
-                "per sample (same loss and gradients; about half the compute of a low-level CPU step); off "
-                "under gradient checkpointing"})
+                "per sample (same loss and gradients, much less compute at the low level, where the prompt is "
+                "most of a sample); off under gradient checkpointing"})
     gradient_checkpointing: bool = field(default=False, metadata={
-        "help": "recompute activations in the backward pass: less memory, about a third more time"})
+        "help": "recompute activations in the backward pass: less memory, more time (the forward runs twice)"})
     bf16: str = field(default="auto", metadata={
         "help": "bfloat16 autocast: auto (on where CUDA supports bf16, off on CPU, where it is slower), on, off"})
     max_seq_length: int = field(default=8192, metadata={
@@ -209,7 +208,7 @@ def epoch_batches(lengths: Sequence[int], stage: int, epoch: int, batch_size: in
     A random permutation, padded with its own first samples to a multiple of `world` (as DistributedSampler
     pads) so every process gets as many samples. With group_by_length, windows of 16 batches are sorted by
     length before being cut into batches, and the batches then shuffled: a batch holds samples of similar
-    length, so little compute goes into padding (prompts with a long history are twice as long as first steps).
+    length, so little compute goes into padding (a prompt with a long history is much longer than a first step's).
     """
     g = torch.Generator().manual_seed(seed + 1000 * stage + epoch)
     order = torch.randperm(len(lengths), generator=g).tolist()
@@ -222,6 +221,18 @@ def epoch_batches(lengths: Sequence[int], stage: int, epoch: int, batch_size: in
     if group_by_length:
         batches = [batches[i] for i in torch.randperm(len(batches), generator=g).tolist()]
     return batches
+
+
+def stage_batches(lengths: Sequence[int], stage: int, first_step: int, n_steps: int, epoch_steps: int,
+                  cfg: EPLConfig, world: int) -> Iterator[tuple[int, list[int]]]:
+    """(epoch, global batch) of each step of a stage from first_step on, epoch after epoch; an epoch's order
+    is drawn once, when the stage enters it (a resumed stage enters mid-epoch)."""
+    epoch, batches = -1, []
+    for step in range(first_step, n_steps):
+        if step // epoch_steps != epoch:
+            epoch = step // epoch_steps
+            batches = epoch_batches(lengths, stage, epoch, cfg.batch_size, world, cfg.seed, cfg.group_by_length)
+        yield epoch, batches[step % epoch_steps]
 
 
 def rank_micro_batches(batch: Sequence[int], rank: int, world: int, micro: int) -> list[list[int]]:
@@ -256,36 +267,30 @@ def write_csv(path: Path, rows: Sequence[dict]) -> None:
         writer.writerows(rows)
 
 
-def plot_loss(path: Path, rows: Sequence[dict], size: tuple[int, int] = (640, 360)) -> None:
-    """Loss against step as a PNG, drawn with Pillow (matplotlib is not a dependency); stage starts are
-    grey vertical lines."""
-    width, height = size
-    left, right, top, bottom = 60, 15, 25, 35
-    img = PIL.Image.new("RGB", size, "white")
-    draw = PIL.ImageDraw.Draw(img)
-    draw.rectangle([left, top, width - right, height - bottom], outline="black")
-    steps = [r["step"] for r in rows]
-    losses = [r["loss"] for r in rows]
-    lo, hi = min(losses), max(losses)
-    hi = hi if hi > lo else lo + 1.0
-    first, last = steps[0], max(steps[-1], steps[0] + 1)
+def plot_loss(path: Path, rows: Sequence[dict]) -> None:
+    """Loss against step as a PNG, one colour per curriculum stage, so a stage's effect on the loss shows
+    at a glance. matplotlib is imported here, not at the top, so that `era --help` does not pay for it;
+    the Agg canvas draws without a display."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
-    def xy(step, loss):
-        return (left + (step - first) / (last - first) * (width - left - right),
-                top + (hi - loss) / (hi - lo) * (height - top - bottom))
-
-    for prev, row in zip(rows, rows[1:]):
-        if row["stage"] != prev["stage"]:
-            x = xy(row["step"], lo)[0]
-            draw.line([(x, top), (x, height - bottom)], fill=(170, 170, 170))
-    draw.line([xy(s, v) for s, v in zip(steps, losses)] if len(rows) > 1 else [xy(first, lo)] * 2,
-              fill=(31, 119, 180), width=2)
-    draw.text((5, 5), f"EPL training loss (per response token), final {losses[-1]:.3f}", fill="black")
-    draw.text((5, top), f"{hi:.2f}", fill="black")
-    draw.text((5, height - bottom - 10), f"{lo:.2f}", fill="black")
-    draw.text((left, height - bottom + 5), f"step {first}", fill="black")
-    draw.text((width - right - 70, height - bottom + 5), f"step {last}", fill="black")
-    img.save(path)
+    stages: dict[int, list[dict]] = {}
+    for row in rows:
+        stages.setdefault(row["stage"], []).append(row)
+    fig = Figure(figsize=(6.4, 3.6), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for stage, stage_rows in stages.items():
+        ax.plot([r["step"] for r in stage_rows], [r["loss"] for r in stage_rows],
+                marker="o" if len(stage_rows) == 1 else None, label=f"stage {stage}: {stage_rows[0]['priors']}")
+    ax.set_xlabel("optimizer step")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_ylabel("NLL per response token")
+    ax.set_title(f"EPL training loss (final {rows[-1]['loss']:.3f})")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.savefig(path)
 
 
 def checkpoints(out: Path) -> list[Path]:
@@ -309,11 +314,58 @@ def set_rng_state(state: dict) -> None:
         torch.cuda.set_rng_state(state["cuda"])
 
 
-# ----------------------------------------------------------------------------------------------------
+def save_checkpoint(out: Path, policy: HFPolicy, procs: Processes, cfg: EPLConfig, history: list[dict],
+                    optimizer: torch.optim.Optimizer, scheduler: LambdaLR, *, global_step: int, stage: int,
+                    stage_step: int, stage_steps: list[int]) -> None:
+    """Everything an exact resume needs: the weights, this stage's optimizer and schedule, every process's
+    RNG state and the position in the step plan (the data order follows from it). The folder is written
+    as .tmp and then renamed, so a run killed while saving still leaves a whole checkpoint behind; loss.csv
+    is rewritten with it, so the two never disagree."""
+    if procs.world > 1:
+        rngs = [None] * procs.world
+        dist.all_gather_object(rngs, rng_state())
+    else:
+        rngs = [rng_state()]
+    if not procs.main:
+        return
+    final, tmp = out / f"checkpoint-{global_step}", out / f"checkpoint-{global_step}.tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    policy.save_pretrained(tmp)
+    torch.save({"global_step": global_step, "stage": stage, "stage_step": stage_step, "stage_steps": stage_steps,
+                "world_size": procs.world, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
+                "rng": rngs, "history": history, "config": asdict(cfg)}, tmp / STATE_FILE)
+    shutil.rmtree(final, ignore_errors=True)
+    tmp.rename(final)
+    for old in checkpoints(out)[:-cfg.keep_checkpoints] if cfg.keep_checkpoints > 0 else []:
+        shutil.rmtree(old)
+    write_csv(out / "loss.csv", history)
 
-def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
-    """Run the curriculum of `cfg` on `data` ({prior name: samples}); returns figures of the run."""
-    # --- processes, device, threads
+
+# ----------------------------------------------------------------------------------------------------
+# Set-up: processes, data, resume point, model, optimizer.
+
+@dataclass(frozen=True)
+class Processes:
+    """This process's place in a torchrun job (rank 0 of 1 outside torchrun) and the device it trains on."""
+    rank: int
+    world: int
+    device: str
+    use_cuda: bool
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+    def all_sum(self, *values: float) -> list[float]:
+        t = torch.tensor(values, dtype=torch.float64, device=self.device)
+        if self.world > 1:
+            dist.all_reduce(t)
+        return t.tolist()
+
+
+def init_processes(cfg: EPLConfig) -> Processes:
+    """Join torchrun's process group, if there is one, and give each process of a node its share of the
+    cores: N processes that each took every core would oversubscribe them."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
     rank = int(os.environ.get("RANK", "0"))
     local_rank = int(os.environ.get("LOCAL_RANK", "0"))
@@ -326,19 +378,15 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
         dist.init_process_group("nccl" if use_cuda else "gloo")
     else:
         device = ("cuda" if use_cuda else "cpu") if cfg.device == "auto" else cfg.device
-    torch.set_flush_denormal(True)  # denormal floats made a CPU AdamW step 0.56 s instead of 0.003 s
+    torch.set_flush_denormal(True)  # denormal floats make a CPU AdamW step orders of magnitude slower
     torch.set_num_threads(cfg.num_threads or max(1, len(os.sched_getaffinity(0)) // local_world))
-    main_process = rank == 0
-    out = Path(cfg.out)
+    return Processes(rank=rank, world=world, device=device, use_cuda=use_cuda)
 
-    def all_sum(*values: float) -> list[float]:
-        t = torch.tensor(values, dtype=torch.float64, device=device)
-        if world > 1:
-            dist.all_reduce(t)
-        return t.tolist()
 
-    # --- curriculum and step plan
-    stages = resolve_curriculum(cfg.curriculum, cfg.epochs)
+def stage_datasets(cfg: EPLConfig, stages: Sequence[Stage], data: Mapping[str, Sequence[Sample]],
+                   world: int) -> list[list[Sample]]:
+    """The samples of each stage, after checking the settings: a mistake should stop the run here, not
+    after the model is loaded or a stage has been trained."""
     datasets = []
     for stage in stages:
         missing = [p for p in stage.priors if not data.get(p)]
@@ -353,28 +401,36 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
         raise ValueError(f"loss_reduction must be token or sample, not {cfg.loss_reduction!r}")
     if cfg.bf16 not in ("auto", "on", "off"):
         raise ValueError(f"bf16 must be auto, on or off, not {cfg.bf16!r}")
-    accum = cfg.batch_size // (cfg.micro_batch_size * world)
-    lengths = [[sample_length(s) for s in d] for d in datasets]
-    epoch_steps = [math.ceil(math.ceil(len(d) / world) * world / cfg.batch_size) for d in datasets]
-    stage_steps = plan_steps(stages, epoch_steps, cfg.max_steps)
+    return datasets
 
-    # --- resume point
-    state = None
-    if cfg.resume:
-        found = checkpoints(out) if cfg.resume == "latest" else [Path(cfg.resume)]
-        if not found:
-            raise FileNotFoundError(f"no checkpoint-N/ with {STATE_FILE} in {out}")
-        resume_dir = found[-1]
-        state = torch.load(resume_dir / STATE_FILE, map_location="cpu", weights_only=False)
-        if state["world_size"] != world or state["stage_steps"] != stage_steps:
-            raise ValueError(f"{resume_dir} was written by a run with {state['world_size']} process(es) and stage "
-                             f"steps {state['stage_steps']}; this run has {world} and {stage_steps}")
-    random.seed(cfg.seed + rank)
-    np.random.seed(cfg.seed + rank)
-    torch.manual_seed(cfg.seed + rank)
 
-    # --- model
-    policy = HFPolicy(HFPolicyConfig(model=str(resume_dir) if state else cfg.model, device=device))
+def load_resume_state(cfg: EPLConfig, world: int, stage_steps: list[int]) -> tuple[Path | None, dict | None]:
+    """The checkpoint folder to continue from and its trainer state (None, None for a fresh run). The data
+    order and the schedules follow from the process count and the step plan, so both must match."""
+    if not cfg.resume:
+        return None, None
+    found = checkpoints(Path(cfg.out)) if cfg.resume == "latest" else [Path(cfg.resume)]
+    if not found:
+        raise FileNotFoundError(f"no checkpoint-N/ with {STATE_FILE} in {cfg.out}")
+    resume_dir = found[-1]
+    state = torch.load(resume_dir / STATE_FILE, map_location="cpu", weights_only=False)
+    if state["world_size"] != world or state["stage_steps"] != stage_steps:
+        raise ValueError(f"{resume_dir} was written by a run with {state['world_size']} process(es) and stage "
+                         f"steps {state['stage_steps']}; this run has {world} and {stage_steps}")
+    return resume_dir, state
+
+
+def seed_rngs(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def setup_model(cfg: EPLConfig, model_path: str, procs: Processes,
+                datasets: Sequence[Sequence[Sample]]) -> tuple[HFPolicy, torch.nn.Module, list[torch.nn.Parameter]]:
+    """The policy in training mode, its trainable parameters and the module to run the forward through:
+    the shared-prefix forward, in DDP under torchrun."""
+    policy = HFPolicy(HFPolicyConfig(model=model_path, device=procs.device))
     model = policy.model
     if cfg.freeze_vision:
         policy.freeze_vision(train_merger=cfg.train_merger)
@@ -382,123 +438,141 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
         model.activation_checkpointing_enable(activation_checkpointing_kwargs={"use_reentrant": False})
     model.train()
     params = [p for p in model.parameters() if p.requires_grad]
-    bf16 = cfg.bf16 == "on" or (cfg.bf16 == "auto" and use_cuda and torch.cuda.is_bf16_supported())
     forward = SharedPrefixLM(model, enabled=cfg.shared_prefix and not cfg.gradient_checkpointing)
-    if world > 1:
+    if procs.world > 1:
         # A text-only batch leaves a trainable vision tower without gradients on that rank.
         has_text_only = any(s.image is None for d in datasets for s in d)
         vision_trains = any(p.requires_grad for p in model.model.visual.parameters())
         forward = DistributedDataParallel(forward, find_unused_parameters=has_text_only and vision_trains)
-    pad_id = policy.tokenizer.pad_token_id
+    return policy, forward, params
 
+
+def stage_optimizer(cfg: EPLConfig, params: Sequence[torch.nn.Parameter],
+                    n_steps: int) -> tuple[torch.optim.AdamW, LambdaLR]:
+    """A fresh AdamW and cosine schedule with warm-up for one stage, as a fine-tuning run of its own would
+    start; biases, norms and other 1-D parameters never decay."""
+    optimizer = torch.optim.AdamW([{"params": [p for p in params if p.ndim >= 2], "weight_decay": cfg.weight_decay},
+                                   {"params": [p for p in params if p.ndim < 2], "weight_decay": 0.0}], lr=cfg.lr)
+    scheduler = get_cosine_schedule_with_warmup(optimizer, math.ceil(cfg.warmup_ratio * n_steps), n_steps)
+    return optimizer, scheduler
+
+
+def resume_stage(state: dict, optimizer: torch.optim.Optimizer, scheduler: LambdaLR, rank: int) -> int:
+    """Put the interrupted stage back where the checkpoint left it; returns its step count so far."""
+    optimizer.load_state_dict(state["optimizer"])
+    scheduler.load_state_dict(state["scheduler"])
+    set_rng_state(state["rng"][rank])
+    return state["stage_step"]
+
+
+def plan_summary(cfg: EPLConfig, stages: Sequence[Stage], datasets: Sequence[Sequence[Sample]],
+                 stage_steps: Sequence[int], world: int, n_params: int, bf16: bool) -> str:
+    accum = cfg.batch_size // (cfg.micro_batch_size * world)
+    return (f"EPL {cfg.curriculum}: " + ", ".join(
+        f"stage {i + 1} {'+'.join(s.priors)} ({len(d)} samples, {s.epochs} epoch(s), {n} steps)"
+        for i, (s, d, n) in enumerate(zip(stages, datasets, stage_steps)))
+        + f"; batch {cfg.batch_size} = {cfg.micro_batch_size} x {world} process(es) x {accum} accumulation;"
+        f" {n_params:,} trainable parameters; bf16 {'on' if bf16 else 'off'}")
+
+
+# ----------------------------------------------------------------------------------------------------
+# One optimizer step.
+
+def train_step(forward: torch.nn.Module, micro_batches: Sequence[dict[str, torch.Tensor]],
+               params: Sequence[torch.nn.Parameter], optimizer: torch.optim.Optimizer, scheduler: LambdaLR,
+               cfg: EPLConfig, procs: Processes, bf16: bool) -> tuple[float, float, float, float, float]:
+    """Forward and backward over this process's micro-batches of one global batch, then clip and step.
+
+    The loss is divided by the response tokens (or samples) of the whole global batch, counted before any
+    forward, so that gradient accumulation and DDP give exactly the gradient of the one big batch. DDP
+    synchronises the gradients on the last micro-batch only. Returns this process's summed NLL, the global
+    batch's tokens and samples, the gradient norm before clipping and the learning rate the step used."""
+    n_tokens = sum(int((b["labels"][:, 1:] != IGNORE_INDEX).sum()) for b in micro_batches)
+    n_samples = sum(b["labels"].shape[0] for b in micro_batches)
+    global_tokens, global_samples = procs.all_sum(n_tokens, n_samples)
+    denominator = global_tokens if cfg.loss_reduction == "token" else global_samples
+    nll_sum = 0.0
+    for i, micro_batch in enumerate(micro_batches):
+        inputs = {k: v.to(procs.device) for k, v in micro_batch.items()}
+        labels = inputs.pop("labels")
+        sync = nullcontext() if procs.world == 1 or i == len(micro_batches) - 1 else forward.no_sync()
+        with sync, torch.autocast(procs.device.split(":")[0], dtype=torch.bfloat16, enabled=bf16):
+            logits, offset = forward(**inputs)
+            nll = F.cross_entropy(logits[:, :-1].flatten(0, 1).float(), labels[:, offset + 1:].flatten(),
+                                  ignore_index=IGNORE_INDEX, reduction="sum")
+            # DDP averages gradients over ranks: scale by world to get the global sum / denominator.
+            (nll * procs.world / denominator).backward()
+        nll_sum += nll.item()
+    grad_norm = torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm or math.inf).item()
+    lr = scheduler.get_last_lr()[0]
+    optimizer.step()
+    scheduler.step()
+    optimizer.zero_grad(set_to_none=True)
+    return nll_sum, global_tokens, global_samples, grad_norm, lr
+
+
+# ----------------------------------------------------------------------------------------------------
+
+def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
+    """Run the curriculum of `cfg` on `data` ({prior name: samples}), resuming if asked; only rank 0 writes."""
+    procs = init_processes(cfg)
+    out = Path(cfg.out)
+    stages = resolve_curriculum(cfg.curriculum, cfg.epochs)
+    datasets = stage_datasets(cfg, stages, data, procs.world)
+    lengths = [[sample_length(s) for s in d] for d in datasets]
+    epoch_steps = [math.ceil(math.ceil(len(d) / procs.world) * procs.world / cfg.batch_size) for d in datasets]
+    stage_steps = plan_steps(stages, epoch_steps, cfg.max_steps)
+    resume_dir, state = load_resume_state(cfg, procs.world, stage_steps)
+    seed_rngs(cfg.seed + procs.rank)
+    policy, forward, params = setup_model(cfg, str(resume_dir) if state else cfg.model, procs, datasets)
+    bf16 = cfg.bf16 == "on" or (cfg.bf16 == "auto" and procs.use_cuda and torch.cuda.is_bf16_supported())
+    pad_id = policy.tokenizer.pad_token_id
     history: list[dict] = state["history"] if state else []
     global_step = state["global_step"] if state else 0
-    if main_process:
+    if procs.main:
         out.mkdir(parents=True, exist_ok=True)
-        print(f"EPL {cfg.curriculum}: " + ", ".join(
-            f"stage {i + 1} {'+'.join(s.priors)} ({len(d)} samples, {s.epochs} epoch(s), {n} steps)"
-            for i, (s, d, n) in enumerate(zip(stages, datasets, stage_steps)))
-              + f"; batch {cfg.batch_size} = {cfg.micro_batch_size} x {world} process(es) x {accum} accumulation;"
-              f" {sum(p.numel() for p in params):,} trainable parameters; bf16 {'on' if bf16 else 'off'}", flush=True)
-    bar = tqdm(total=sum(stage_steps), initial=global_step, disable=not (main_process and cfg.progress),
+        print(plan_summary(cfg, stages, datasets, stage_steps, procs.world, sum(p.numel() for p in params), bf16),
+              flush=True)
+    bar = tqdm(total=sum(stage_steps), initial=global_step, disable=not (procs.main and cfg.progress),
                desc="EPL", unit="step", dynamic_ncols=True)
 
-    def save_checkpoint(stage_index: int, stage_step: int, optimizer, scheduler) -> None:
-        rngs = [None] * world
-        if world > 1:
-            dist.all_gather_object(rngs, rng_state())
-        else:
-            rngs = [rng_state()]
-        if not main_process:
-            return
-        final, tmp = out / f"checkpoint-{global_step}", out / f"checkpoint-{global_step}.tmp"
-        shutil.rmtree(tmp, ignore_errors=True)
-        policy.save_pretrained(tmp)
-        torch.save({"global_step": global_step, "stage": stage_index, "stage_step": stage_step,
-                    "stage_steps": stage_steps, "world_size": world, "optimizer": optimizer.state_dict(),
-                    "scheduler": scheduler.state_dict(), "rng": rngs, "history": history, "config": asdict(cfg)},
-                   tmp / STATE_FILE)
-        shutil.rmtree(final, ignore_errors=True)
-        tmp.rename(final)
-        for old in checkpoints(out)[:-cfg.keep_checkpoints] if cfg.keep_checkpoints > 0 else []:
-            shutil.rmtree(old)
-
-    # --- the curriculum: stage after stage, each with its own AdamW and cosine schedule
+    # The curriculum: stage after stage, each a fine-tuning run of its own with a fresh AdamW and schedule.
     start = time.perf_counter()
     samples_seen = 0
     stopped_early = False
     first_stage = state["stage"] if state else 0
     for stage_index in range(first_stage, len(stages)):
         stage, dataset, n_steps = stages[stage_index], datasets[stage_index], stage_steps[stage_index]
-        decay = [p for p in params if p.ndim >= 2]
-        no_decay = [p for p in params if p.ndim < 2]
-        optimizer = torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay},
-                                       {"params": no_decay, "weight_decay": 0.0}], lr=cfg.lr)
-        scheduler = get_cosine_schedule_with_warmup(optimizer, math.ceil(cfg.warmup_ratio * n_steps), n_steps)
-        stage_step = 0
-        if state and stage_index == first_stage:
-            optimizer.load_state_dict(state["optimizer"])
-            scheduler.load_state_dict(state["scheduler"])
-            set_rng_state(state["rng"][rank])
-            stage_step = state["stage_step"]
-        epoch, batches = -1, []
-
-        while stage_step < n_steps:
-            # --- this step's micro-batches: epoch and position follow from the step alone
-            if stage_step // epoch_steps[stage_index] != epoch:
-                epoch = stage_step // epoch_steps[stage_index]
-                batches = epoch_batches(lengths[stage_index], stage_index, epoch, cfg.batch_size, world, cfg.seed,
-                                        cfg.group_by_length)
-            batch = batches[stage_step % epoch_steps[stage_index]]
+        optimizer, scheduler = stage_optimizer(cfg, params, n_steps)
+        resuming = state is not None and stage_index == first_stage
+        stage_step = resume_stage(state, optimizer, scheduler, procs.rank) if resuming else 0
+        for epoch, batch in stage_batches(lengths[stage_index], stage_index, stage_step, n_steps,
+                                          epoch_steps[stage_index], cfg, procs.world):
             micro_batches = [collate([encode_sample(policy, dataset[i], cfg.max_seq_length) for i in indices], pad_id)
-                             for indices in rank_micro_batches(batch, rank, world, cfg.micro_batch_size)]
-
-            # --- normaliser over the whole global batch, so accumulation and DDP give the exact mean
-            n_tokens = sum(int((b["labels"][:, 1:] != IGNORE_INDEX).sum()) for b in micro_batches)
-            n_samples = sum(b["labels"].shape[0] for b in micro_batches)
-            global_tokens, global_samples = all_sum(n_tokens, n_samples)
-            denominator = global_tokens if cfg.loss_reduction == "token" else global_samples
-
-            # --- forward and backward, gradients synchronised on the last micro-batch only
-            nll_sum = 0.0
-            for i, micro_batch in enumerate(micro_batches):
-                inputs = {k: v.to(device) for k, v in micro_batch.items()}
-                labels = inputs.pop("labels")
-                sync = nullcontext() if world == 1 or i == len(micro_batches) - 1 else forward.no_sync()
-                with sync, torch.autocast(device.split(":")[0], dtype=torch.bfloat16, enabled=bf16):
-                    logits, offset = forward(**inputs)
-                    nll = F.cross_entropy(logits[:, :-1].flatten(0, 1).float(), labels[:, offset + 1:].flatten(),
-                                          ignore_index=IGNORE_INDEX, reduction="sum")
-                    # DDP averages gradients over ranks: scale by world to get the global sum / denominator.
-                    (nll * world / denominator).backward()
-                nll_sum += nll.item()
-            grad_norm = torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm or math.inf).item()
-            lr = scheduler.get_last_lr()[0]
-            optimizer.step()
-            scheduler.step()
-            optimizer.zero_grad(set_to_none=True)
+                             for indices in rank_micro_batches(batch, procs.rank, procs.world, cfg.micro_batch_size)]
+            nll_sum, tokens, samples, grad_norm, lr = train_step(forward, micro_batches, params, optimizer, scheduler,
+                                                                  cfg, procs, bf16)
             stage_step += 1
             global_step += 1
-            samples_seen += int(global_samples)
+            samples_seen += int(samples)
 
-            # --- log; every rank takes part in the reduction, which also carries the stop decision
+            # Every rank takes part in this reduction, which also carries the stop decision.
             over_budget = cfg.time_budget_s > 0 and time.perf_counter() - start >= cfg.time_budget_s
-            global_nll, stop_votes = all_sum(nll_sum, float(over_budget))
-            loss = global_nll / global_tokens
-            if main_process and (global_step % cfg.log_interval == 0 or stage_step == n_steps):
+            global_nll, stop_votes = procs.all_sum(nll_sum, float(over_budget))
+            loss = global_nll / tokens
+            if procs.main and (global_step % cfg.log_interval == 0 or stage_step == n_steps):
                 history.append({"step": global_step, "stage": stage_index + 1, "priors": "+".join(stage.priors),
                                 "epoch": epoch + 1, "loss": round(loss, 6), "lr": lr, "grad_norm": round(grad_norm, 6),
-                                "samples": int(global_samples), "tokens": int(global_tokens),
+                                "samples": int(samples), "tokens": int(tokens),
                                 "elapsed_s": round(time.perf_counter() - start, 3)})
             bar.update(1)
             bar.set_postfix(stage=stage_index + 1, epoch=epoch + 1, loss=f"{loss:.4f}", lr=f"{lr:.2e}", refresh=False)
 
             stopped_early = stop_votes > 0
-            last = stage_index == len(stages) - 1 and stage_step == n_steps
-            if (cfg.save_interval and global_step % cfg.save_interval == 0) or stopped_early or last:
-                save_checkpoint(stage_index, stage_step, optimizer, scheduler)
-                if main_process:
-                    write_csv(out / "loss.csv", history)
+            last_step = stage_index == len(stages) - 1 and stage_step == n_steps
+            if (cfg.save_interval and global_step % cfg.save_interval == 0) or stopped_early or last_step:
+                save_checkpoint(out, policy, procs, cfg, history, optimizer, scheduler, global_step=global_step,
+                                stage=stage_index, stage_step=stage_step, stage_steps=stage_steps)
             if stopped_early:
                 break
         if stopped_early:
@@ -506,15 +580,15 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     seconds = time.perf_counter() - start
     bar.close()
 
-    if main_process:
+    if procs.main:
         policy.save_pretrained(out)
         if history:
             write_csv(out / "loss.csv", history)
             plot_loss(out / "loss.png", history)
-    if world > 1:
+    if procs.world > 1:
         dist.barrier()
         dist.destroy_process_group()
     return EPLResult(steps=global_step, samples=samples_seen, seconds=seconds,
                      first_loss=history[0]["loss"] if history else math.nan,
                      final_loss=history[-1]["loss"] if history else math.nan,
-                     world_size=world, out=str(out), stopped_early=stopped_early)
+                     world_size=procs.world, out=str(out), stopped_early=stopped_early)

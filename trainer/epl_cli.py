@@ -18,6 +18,10 @@ import zipfile
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
+from era_ros.cli.report import add_report_command  # noqa: E402  (no heavy imports)
+
+RESULT_KEYS = "steps, samples, seconds, first_loss, final_loss, world_size, out, stopped_early, samples_per_second."
+
 
 def register(subparsers) -> None:
     # Heavy imports (torch, transformers) wait for the command itself: every `era` call loads all verbs.
@@ -30,8 +34,8 @@ def register(subparsers) -> None:
 def add_epl_parser(subparsers) -> argparse.ArgumentParser:
     from trainer.epl import EPLConfig
 
-    p = subparsers.add_parser("epl", help="Embodied Prior Learning: staged SFT with loss on response tokens only",
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = add_report_command(subparsers, "epl", _epl, "Embodied Prior Learning: staged SFT with loss on response "
+                           "tokens only", __doc__, RESULT_KEYS, argparse.ArgumentDefaultsHelpFormatter)
     source = p.add_mutually_exclusive_group(required=True)
     source.add_argument("--bags", nargs="+", help="bag folders (or folders holding bags) recorded by era collect: "
                         "the priors the curriculum needs are built from them")
@@ -40,22 +44,22 @@ def add_epl_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--external", nargs="*", default=[], help="local OpenO1-SFT / SpaceThinker JSONL or parquet "
                    "files for the external-knowledge prior (with --bags)")
     _config_flags(p, EPLConfig)
-    p.set_defaults(func=_epl, corpus=None)
+    p.set_defaults(corpus=None)
     return p
 
 
 def add_reading_parser(subparsers) -> argparse.ArgumentParser:
     from trainer.epl import EPLConfig
 
-    p = subparsers.add_parser("reading", help="reading pretraining of the tiny model before EPL (trainer.reading)",
-                              description="Train on the synthetic reading corpus of trainer.reading (responses "
-                              "that copy from the prompt), the stand-in for a real VLM's language pretraining. "
-                              "Takes every `era train epl` flag; the curriculum is 'reading'.",
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = add_report_command(subparsers, "reading", _epl, "reading pretraining of the tiny model before EPL "
+                           "(trainer.reading)", "Train on the synthetic reading corpus of trainer.reading (responses "
+                           "that copy from the prompt), the stand-in for a real VLM's language pretraining. Takes "
+                           "every `era train epl` flag; the curriculum is 'reading'.", RESULT_KEYS,
+                           argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--samples", type=int, default=16000, help="corpus size (one epoch unless --max-steps)")
     p.add_argument("--corpus-seed", type=int, default=0, help="seed of the corpus")
     _config_flags(p, EPLConfig, skip=("curriculum", "epochs"))
-    p.set_defaults(func=_epl, curriculum="reading", epochs=(), corpus="reading")
+    p.set_defaults(curriculum="reading", epochs=(), corpus="reading")
     return p
 
 
@@ -74,7 +78,6 @@ def _config_flags(p: argparse.ArgumentParser, config, skip: tuple[str, ...] = ()
         if f.name in ("model", "out"):
             kwargs["required"] = True
         p.add_argument(flag, **kwargs)
-    p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
 def _int_tuple(text: str) -> tuple[int, ...]:

@@ -6,16 +6,14 @@ Results are per subset, with the seen (base, complex, visual) and unseen (common
 """
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from pathlib import Path
 
-from era_ros.graph_runner import running_graph
-from era_ros.report import report
-
-SEEN, UNSEEN = ("base", "complex", "visual"), ("common", "spatial")
-
+from era_ros.cli.report import add_report_command, report
+from era_ros.contract.subsets import SEEN_SUBSETS, SUBSETS, UNSEEN_SUBSETS
+from era_ros.graph.episode_client import subset_summary
+from era_ros.graph.runner import running_graph
 
 def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_size: int = 112,
              namespace: str = "/eval", max_new_tokens: int | None = None, first_index: int = 0, progress=print,
@@ -24,28 +22,22 @@ def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_si
     replays the training episodes (the very layouts `era collect` recorded for EPL), which measures what
     the model learned from its demonstrations apart from how it generalises to new layouts."""
     # Unset values are left to the agent node's own defaults (the embedded model, its response limit).
-    agent = {k: v for k, v in (("model", model), ("max_new_tokens", max_new_tokens)) if v}
+    agent = {k: v for k, v in (("policy.model", model), ("sampling.max_new_tokens", max_new_tokens)) if v}
     nodes = [{"name": "sim_node", "executable": "era-sim-node", "parameters": {"suite": suite, "image_size": image_size}},
              {"name": "agent_node", "executable": "era-agent-node", "parameters": agent},
              {"name": "reward_node", "executable": "era-reward-node"}]
-    per_subset = {}
     start = time.monotonic()
+    name = Path(model).name or "untrained"
     with running_graph(nodes, namespace, workdir=workdir) as client:
-        for subset in subsets:
-            results = []
-            for index in range(first_index, first_index + episodes):
-                r = client.run_episode(subset, index, split)
-                results.append(r)
-                progress(f"[eval] {Path(model).name or 'untrained'} {suite}/{subset}/{split}/{index}: success={r.success} "
-                         f"steps={r.steps} return={r.total_reward:+.1f} ({r.wall_s:.0f} s)")
-            per_subset[subset] = {"episodes": len(results), "success": sum(r.success for r in results),
-                                  "success_rate": sum(r.success for r in results) / len(results),
-                                  "mean_return": sum(r.total_reward for r in results) / len(results)}
+        results = client.run_episodes(subsets, episodes, split, first_index, on_episode=lambda r: progress(
+            f"[eval] {name} {suite}/{r.subset}/{split}/{r.index}: success={r.success} steps={r.steps} "
+            f"return={r.total_reward:+.1f} ({r.wall_s:.0f} s)"))
+    per_subset = subset_summary(results)
     out = {"model": model or "untrained", "suite": suite, "split": split, "subsets": per_subset, "wall_s": time.monotonic() - start}
-    for name, group in (("seen", SEEN), ("unseen", UNSEEN)):
+    for average, group in (("seen", SEEN_SUBSETS), ("unseen", UNSEEN_SUBSETS)):
         rates = [per_subset[s]["success_rate"] for s in group if s in per_subset]
         if rates:
-            out[name] = sum(rates) / len(rates)
+            out[average] = sum(rates) / len(rates)
     return out
 
 
@@ -63,13 +55,12 @@ def run(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("eval", help="success per subset of an agent model, through the ROS graph",
-                              description=__doc__ + "\nJSON keys: model, suite, split, wall_s, seen, unseen, "
-                              "subsets{name: {episodes, success, success_rate, mean_return}}.",
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = add_report_command(subparsers, "eval", run, "success per subset of an agent model, through the ROS graph",
+                           __doc__, "model, suite, split, wall_s, seen, unseen, "
+                           "subsets{name: {episodes, success, success_rate, mean_return}}.")
     p.add_argument("--model", default="", help="checkpoint folder (empty: the untrained embedded default)")
     p.add_argument("--suite", choices=["low", "high"], default="low", help="task level")
-    p.add_argument("--subsets", nargs="+", default=list(SEEN + UNSEEN), help="evaluation subsets")
+    p.add_argument("--subsets", nargs="+", default=list(SUBSETS), help="evaluation subsets")
     p.add_argument("--episodes", type=int, default=10, help="episodes per subset (the list has 50)")
     p.add_argument("--split", choices=["eval", "train"], default="eval",
                    help="episode list: the fixed evaluation episodes, or the training episodes EPL saw")
@@ -78,5 +69,3 @@ def register(subparsers) -> None:
     p.add_argument("--max-new-tokens", type=int, default=None,
                    help="agent response length limit (default: the agent node's; a cut-off response has no action)")
     p.add_argument("-o", "--output", help="also write the JSON result to this file")
-    p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    p.set_defaults(func=run)

@@ -18,8 +18,8 @@ from __future__ import annotations
 import json
 import random
 
-from era_ros.action_space import ANGLE_RANGE, COLORS, POSITION_RANGE
-from era_ros.prompts import history_entry
+from era_ros.contract.action_space import ANGLE_RANGE, COLORS, POSITION_RANGE
+from era_ros.agent_framework.prompts import history_entry
 from trainer.sample import READING, Sample
 
 NAMES = ("star", "cube", "cylinder", "moon", "triangular prism", "container", "sponge", "shape sorter")

@@ -1,8 +1,8 @@
 """Shared-prefix forward: the system prompt of a batch is run once, not once per sample.
 
 Every EPL sample of a level begins with the same tokens: the chat template's system turn (the appendix
-prompt, about 420 tokens at the low level) and the opening of the user turn, up to the image. That is half
-of a low-level sample and most of the compute of a CPU step. This module runs those common tokens for one
+prompt) and the opening of the user turn, up to the image: a large share of a low-level sample and of
+the compute of a CPU step (docs/results.md has the measured speed-up). This module runs those common tokens for one
 row, repeats their keys and values over the batch, and runs only the rest of each sample on top. The
 result is the same function of the weights as the plain forward (same logits and, through the repeat,
 the same gradients, up to float rounding; tests/trainer/test_shared_prefix.py checks both): the prefix

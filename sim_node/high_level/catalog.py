@@ -38,10 +38,6 @@ class FixtureType:
     def openable(self) -> bool:
         return self.kind in ("door", "drawer")
 
-    @property
-    def receptacle(self) -> bool:
-        return self.kind in ("surface", "door", "drawer", "basin")
-
 
 OBJECTS: dict[str, ObjectType] = {t.name: t for t in (
     ObjectType("Apple", (0.08, 0.08, 0.08), (0.8, 0.08, 0.08, 1), "sphere", sliceable=True,

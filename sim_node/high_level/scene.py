@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim_node.bodies import box_compound
 from sim_node.high_level.catalog import FIXTURES, LAYOUT, OBJECTS, FixtureType, ObjectType
 
 WALL = 0.02          # panel thickness of carcasses (m)
@@ -74,11 +75,6 @@ class Thing:
         return self.object is not None and self.object.sliceable
 
 
-def _rot(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 class HouseScene:
     def __init__(self, p, config: HouseConfig = HouseConfig()):
         self.p, self.cfg = p, config
@@ -103,15 +99,6 @@ class HouseScene:
         self.robot = self._make_robot()
 
     # ------------------------------------------------------------------ building
-    def _boxes(self, boxes, rgba) -> tuple[int, int]:
-        halves = [list(h) for h, _ in boxes]
-        offsets = [list(o) for _, o in boxes]
-        col = self.p.createCollisionShapeArray([self.p.GEOM_BOX] * len(boxes), halfExtents=halves,
-                                               collisionFramePositions=offsets)
-        vis = self.p.createVisualShapeArray([self.p.GEOM_BOX] * len(boxes), halfExtents=halves,
-                                            visualFramePositions=offsets, rgbaColors=[list(rgba)] * len(boxes))
-        return col, vis
-
     def add_fixture(self, name: str, type_: str) -> Thing:
         ft = FIXTURES[type_]
         x, y, yaw_deg = LAYOUT[name]
@@ -126,7 +113,7 @@ class HouseScene:
         if ft.kind == "surface":
             legs = [((0.03, 0.03, h - 0.02), (sx * (w - 0.05), sy * (d - 0.05), h - 0.02))
                     for sx in (-1, 1) for sy in (-1, 1)]
-            col, vis = self._boxes([((w, d, 0.02), (0, 0, 2 * h - 0.02))] + legs, ft.rgba)
+            col, vis = box_compound(self.p, [((w, d, 0.02), (0, 0, 2 * h - 0.02))] + legs, ft.rgba)
             thing.body = self.p.createMultiBody(0, col, vis, list(origin), orn)
             thing.interior = (np.array([0, 0, 2 * h + 0.15]), np.array([w - 0.03, d - 0.03, 0.15]))
         elif ft.kind == "basin":
@@ -134,7 +121,7 @@ class HouseScene:
             block = ((w, d, h - depth / 2), (0, 0, h - depth / 2))
             rim = [((w, 0.04, depth / 2), (0, sy * (d - 0.04), 2 * h - depth / 2)) for sy in (-1, 1)]
             rim += [((0.04, d, depth / 2), (sx * (w - 0.04), 0, 2 * h - depth / 2)) for sx in (-1, 1)]
-            col, vis = self._boxes([block] + rim, ft.rgba)
+            col, vis = box_compound(self.p, [block] + rim, ft.rgba)
             thing.body = self.p.createMultiBody(0, col, vis, list(origin), orn)
             thing.interior = (np.array([0, 0, 2 * h - depth / 2]), np.array([w - 0.08, d - 0.08, depth / 2]))
         elif ft.kind == "door":
@@ -159,7 +146,7 @@ class HouseScene:
 
     def _door_box(self, origin, orn, ft: FixtureType, carcass) -> int:
         w, d, h = (s / 2 for s in ft.size)
-        col, vis = self._boxes(carcass, ft.rgba)
+        col, vis = box_compound(self.p, carcass, ft.rgba)
         dw = w - 0.005
         door_half = [dw, WALL / 2, h - 0.025]      # clear of the floor / counter it stands on
         door_col = self.p.createCollisionShape(self.p.GEOM_BOX, halfExtents=door_half, collisionFramePosition=[dw, 0, 0])
@@ -176,13 +163,13 @@ class HouseScene:
 
     def _drawer_chest(self, origin, orn, ft: FixtureType, carcass) -> int:
         w, d, h = (s / 2 for s in ft.size)
-        col, vis = self._boxes(carcass, ft.rgba)
+        col, vis = box_compound(self.p, carcass, ft.rgba)
         iw, idp, ih = w - WALL - 0.005, d - WALL / 2 - 0.005, 0.06
         tray = [((iw, idp, WALL / 2), (0, 0, WALL / 2)), ((iw, WALL / 2, ih), (0, idp - WALL / 2, ih)),
                 ((WALL / 2, idp, ih), (-iw + WALL / 2, 0, ih)), ((WALL / 2, idp, ih), (iw - WALL / 2, 0, ih)),
                 ((iw, WALL / 2, h - WALL - 0.02), (0, -idp - WALL / 2, h - WALL - 0.01)),
                 ((0.06, 0.015, 0.015), (0, -idp - WALL - 0.015, h - 0.06))]
-        tray_col, tray_vis = self._boxes(tray, [c * 0.85 for c in ft.rgba[:3]] + [1.0])
+        tray_col, tray_vis = box_compound(self.p, tray, [c * 0.85 for c in ft.rgba[:3]] + [1.0])
         return self.p.createMultiBody(
             0, col, vis, list(origin), orn, linkMasses=[1.0], linkCollisionShapeIndices=[tray_col],
             linkVisualShapeIndices=[tray_vis], linkPositions=[[0, -WALL / 2, WALL + 0.008]],
@@ -199,7 +186,7 @@ class HouseScene:
         else:
             parts = [((w, d, 0.015), (0, 0, 0.015)), ((0.012, 0.012, h), (0, 0, h))]
             glow_half, glow_at, glow_rgba = [w * 0.8, d * 0.8, 0.06], [0, 0, 2 * h], [1.0, 0.95, 0.4, 1.0]
-        col, vis = self._boxes(parts, ft.rgba)
+        col, vis = box_compound(self.p, parts, ft.rgba)
         body = self.p.createMultiBody(0, col, vis, list(origin), orn)
         if ft.name == "DeskLamp":   # the shade, dark while off
             shade = self.p.createVisualShape(self.p.GEOM_BOX, halfExtents=glow_half, rgbaColor=[0.25, 0.25, 0.2, 1])

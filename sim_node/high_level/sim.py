@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from era_ros.action_space import Skill, skill_violation
-from era_ros.interfaces import HIGH, KIND_SKILL, AgentAction, ObjectState, SimState
+from era_ros.contract.action_space import Skill, skill_violation
+from era_ros.contract.messages import HIGH, KIND_SKILL, AgentAction, ObjectState, SimState
 from sim_node.high_level import tasks
 from sim_node.high_level.expert import Planner
 from sim_node.high_level.scene import HouseConfig, HouseScene

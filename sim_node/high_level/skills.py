@@ -6,24 +6,15 @@ object's place: the robot gets there with find, and a held object is always clos
 """
 from __future__ import annotations
 
-from era_ros.action_space import Skill
+from era_ros.contract.action_space import Skill, skill_name
 from sim_node.high_level import predicates
 from sim_node.high_level.scene import HouseScene, Thing
-
-PUT_DOWN, DROP = "put down the object in hand", "drop the object in hand"
-VERB_TEXT = {"find": "find a {}", "pick up": "pick up the {}", "open": "open the {}", "close": "close the {}",
-             "turn on": "turn on the {}", "turn off": "turn off the {}", "slice": "slice the {}"}
 
 Command = tuple[str, str]       # (verb, instance); put down and drop have no instance
 
 
 def skill_text(command: Command) -> str:
-    verb, target = command
-    if verb == "put down":
-        return PUT_DOWN
-    if verb == "drop":
-        return DROP
-    return VERB_TEXT[verb].format(target)
+    return skill_name(*command)
 
 
 def commands(scene: HouseScene) -> list[Command]:

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from era_ros.action_space import GRIPPER_CLOSED, GRIPPER_OPEN, deg_to_angle, world_to_grid
+from era_ros.contract.action_space import GRIPPER_CLOSED, GRIPPER_OPEN, deg_to_angle, world_to_grid
 from sim_node.low_level.scene import Item, Scene
 from sim_node.low_level.shapes import SHAPES, grasp_yaw_deg
 from sim_node.low_level.tasks import Goal

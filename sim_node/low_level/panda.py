@@ -2,7 +2,7 @@
 
 ABS_EE_POSE_PLAN_WORLD_FRAME in EmbodiedBench plans a path to the commanded pose and runs it to the end,
 then actuates the gripper. Here: an accurate IK solution (null-space solve near a rest posture, then
-re-seeded plain solves: PLATFORM.md measured p95 0.3 mm against ~1 cm for one solve), joint position
+re-seeded plain solves, far more accurate than one solve: shared/notes/PLATFORM.md), joint position
 control until the hand settles, then the gripper. Unreachable poses are refused before anything moves.
 """
 from __future__ import annotations

@@ -12,9 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from era_ros.action_space import GRID_MIN, world_to_grid
-from era_ros.interfaces import ObjectState
-from era_ros.visual_description import COLOR_RGB, classify_color
+from era_ros.contract.action_space import GRID_MIN, world_to_grid
+from era_ros.contract.messages import ObjectState
+from era_ros.agent_framework.visual_description import COLOR_RGB, classify_color
+from sim_node.bodies import box_compound
 from sim_node.low_level import checkers
 from sim_node.low_level.panda import Panda, PandaConfig
 from sim_node.low_level.shapes import SHAPES, create_body, extent, extrude, rgba
@@ -64,10 +65,9 @@ class Scene:
         self.p, self.cfg = p, config
         top = config.table_top
         half = [0.55, 0.56, 0.02]
-        table = p.createMultiBody(0, p.createCollisionShape(p.GEOM_BOX, halfExtents=half),
-                                  p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=TABLE_RGBA),
-                                  [0.2, 0.0, top - half[2]])
-        self.table = table
+        p.createMultiBody(0, p.createCollisionShape(p.GEOM_BOX, halfExtents=half),
+                          p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=TABLE_RGBA),
+                          [0.2, 0.0, top - half[2]])
         self._add_axes()
         self.panda = Panda(p, panda)
         self.items: dict[str, Item] = {}
@@ -100,13 +100,8 @@ class Scene:
         return item
 
     def _static_boxes(self, boxes, color: str, centre) -> int:
-        """A static compound of boxes [(half_extents, offset)], frame at ``centre``."""
-        halves = [list(h) for h, _ in boxes]
-        offsets = [list(o) for _, o in boxes]
-        col = self.p.createCollisionShapeArray([self.p.GEOM_BOX] * len(boxes), halfExtents=halves,
-                                               collisionFramePositions=offsets)
-        vis = self.p.createVisualShapeArray([self.p.GEOM_BOX] * len(boxes), halfExtents=halves,
-                                            visualFramePositions=offsets, rgbaColors=[rgba(color)] * len(boxes))
+        """Static, so that a target cannot be knocked away (see the module docstring); frame at ``centre``."""
+        col, vis = box_compound(self.p, boxes, rgba(color))
         return self.p.createMultiBody(0, col, vis, list(centre))
 
     def add_container(self, color: str, xy) -> Item:

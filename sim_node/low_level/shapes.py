@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from era_ros.visual_description import COLOR_RGB
+from era_ros.agent_framework.visual_description import COLOR_RGB
 
 HOLD_FRICTION = 1.0
 OBJECT_MASS = 0.05

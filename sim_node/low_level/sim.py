@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from era_ros.action_space import angle_to_deg, grid_to_world, low_level_violation
-from era_ros.interfaces import KIND_VECTOR, LOW, AgentAction, ObjectState, SimState
-from era_ros.visual_description import describe, left_to_right
+from era_ros.contract.action_space import angle_to_deg, grid_to_world, low_level_violation
+from era_ros.contract.messages import KIND_VECTOR, LOW, AgentAction, ObjectState, SimState
+from era_ros.agent_framework.visual_description import describe, left_to_right
 from sim_node.low_level import tasks
 from sim_node.low_level.expert import Command, Expert
 from sim_node.low_level.scene import Scene, SceneConfig

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from era_ros.action_space import COLORS
+from era_ros.contract.action_space import COLORS
 from sim_node.low_level.scene import Item, Scene, color_distance_ok
 from sim_node.low_level.shapes import PLAIN_SHAPES
 from sim_node.simulator import Task
@@ -149,18 +149,14 @@ class Builder:
     def ref(self, item: Item, among: list[Item] | None = None) -> str:
         """How this subset's instruction names the item (``among``: its peers, for spatial order)."""
         s = self.subset
-        if item.type == "container":
+        if item.type in ("container", "area"):
             if s == "common":
-                return f"the container that has {COMMON_COLOR[item.color]}"
+                noun = "spot" if item.type == "area" else "container"
+                return f"the {noun} that has {COMMON_COLOR[item.color]}"
             if s == "spatial" and among and len(among) > 1:
-                return "the " + self._side(item, among) + " container"
-            return f"the {item.color} container"
-        if item.type == "area":
-            if s == "common":
-                return f"the spot that has {COMMON_COLOR[item.color]}"
-            if s == "spatial" and among and len(among) > 1:
-                return "the " + self._side(item, among) + " area"
-            return f"the {item.color} {'patch' if s == 'visual' else 'area'}"
+                return f"the {self._side(item, among)} {item.type}"
+            noun = "patch" if item.type == "area" and s == "visual" else item.type
+            return f"the {item.color} {noun}"
         if s == "visual":
             if item.type == "sponge" or self.rng.random() < 0.5:
                 return f"the {item.color} {APPEARANCE[item.type]}" if item.type == "sponge" else f"the {item.color} object"

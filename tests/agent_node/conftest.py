@@ -1,5 +1,5 @@
-"""One tiny model for the whole session: building it (tokenizer training included) takes seconds, loading
-it a tenth of that, so tests load the shared folder instead of building their own."""
+"""One tiny model for the whole session: building it (tokenizer training included) costs far more than
+loading it, so tests load the shared folder instead of building their own."""
 import os
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")

@@ -10,7 +10,7 @@ from transformers.generation.logits_process import TemperatureLogitsWarper, TopP
 import agent_node.tiny_model as tiny_model
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import SamplingOptions, sampling_logprobs
-from era_ros.response import SPECIAL_TOKENS, format_response
+from era_ros.agent_framework.response import SPECIAL_TOKENS, format_response
 
 
 def test_missing_folder_names_the_fix(tmp_path):
@@ -39,12 +39,17 @@ def test_freeze_vision_from_config_keeps_text_gradients(tiny_model_dir, prompt):
 
 def test_hub_layout_folder_loads(tiny_model_dir, tmp_path, prompt):
     """Hub checkpoints keep the image processor in preprocessor_config.json and the template in
-    chat_template.json, and name the stock processor class."""
+    chat_template.json, name Qwen's processor class (whose video processor needs torchvision) and leave the
+    image token unnamed in the tokenizer config."""
     folder = shutil.copytree(tiny_model_dir, tmp_path / "hub")
     image_processor = json.loads((folder / "processor_config.json").read_text())["image_processor"]
     image_processor.update(processor_class="Qwen2_5_VLProcessor", min_pixels=3136, max_pixels=12845056)
     del image_processor["size"]
     (folder / "preprocessor_config.json").write_text(json.dumps(image_processor))
+    tokenizer_config = json.loads((folder / "tokenizer_config.json").read_text())
+    del tokenizer_config["image_token"]
+    tokenizer_config["processor_class"] = "Qwen2_5_VLProcessor"
+    (folder / "tokenizer_config.json").write_text(json.dumps(tokenizer_config))
     template = (folder / "chat_template.jinja").read_text()
     (folder / "chat_template.json").write_text(json.dumps({"chat_template": template}))
     (folder / "processor_config.json").unlink()

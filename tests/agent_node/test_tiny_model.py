@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import torch
 
-from agent_node.hf_backend import HFPolicy, HFPolicyConfig, ImageTextProcessor
+from agent_node.hf_backend import HFPolicy, HFPolicyConfig, load_processor
 from agent_node.policy import SamplingOptions
 from agent_node.tiny_model import MAX_INTEGER_TOKEN, init_tiny_model
-from era_ros.response import SPECIAL_TOKENS, format_response, format_skill_action, format_vector_action, parse_response
+from era_ros.agent_framework.response import SPECIAL_TOKENS, format_response, format_skill_action, format_vector_action, parse_response
 
 
 def test_folder_is_a_safetensors_checkpoint_loadable_offline(tiny_model_dir):
@@ -18,7 +18,7 @@ def test_folder_is_a_safetensors_checkpoint_loadable_offline(tiny_model_dir):
     assert {"config.json", "model.safetensors", "tokenizer.json", "processor_config.json",
             "chat_template.jinja", "generation_config.json"} <= files
     assert not any(f.endswith(".bin") for f in files)
-    processor = ImageTextProcessor.from_pretrained(tiny_model_dir)
+    processor = load_processor(tiny_model_dir)
     assert type(processor.image_processor).__name__ == "Qwen2VLImageProcessorPil"
     assert processor.tokenizer.convert_tokens_to_ids("<|image_pad|>") == processor.image_token_id
 

@@ -2,8 +2,8 @@
 process, so tests can compare what crossed a process boundary or a bag with what was sent."""
 import numpy as np
 
-from era_ros.action_space import Skill
-from era_ros.interfaces import (KIND_SKILL, KIND_VECTOR, AgentAction, ObjectState, Observation, Reward,
+from era_ros.contract.action_space import Skill
+from era_ros.contract.messages import (KIND_SKILL, KIND_VECTOR, AgentAction, ObjectState, Observation, Reward,
                                 SimState, TaskInfo)
 
 

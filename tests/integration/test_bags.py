@@ -17,10 +17,10 @@ from mcap_ros2.decoder import DecoderFactory
 from rclpy.executors import SingleThreadedExecutor
 from rosbags.highlevel import AnyReader
 
-from era_ros import convert, topics
-from era_ros.bag_io import BagError, read_bag, read_bags
-from era_ros.bag_types import typestore
-from era_ros.collect import wait_for_recorder
+from era_ros.contract import convert, topics
+from era_ros.bags.reader import BagError, read_bag, read_bags
+from era_ros.bags.typestore import typestore
+from trainer.collect import wait_for_recorder
 from tests.integration.graph import running_graph
 
 NS = "/bagtest"
@@ -85,7 +85,7 @@ def test_replay_drives_an_agent_node_with_the_same_observations(recorded, tmp_pa
     bag, results, _, _ = recorded
     exe = str(Path(sys.executable).with_name("era-agent-node"))
     agent = subprocess.Popen([exe, "--ros-args", "-r", "__ns:=/replayed", "-p", "tiny_size:=xs",
-                              "-p", "max_new_tokens:=16"], env={**os.environ, "ERA_HOME": str(tmp_path)},
+                              "-p", "sampling.max_new_tokens:=16"], env={**os.environ, "ERA_HOME": str(tmp_path)},
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rclpy.init()
     node = rclpy.create_node("replay_probe", namespace="/replayed")

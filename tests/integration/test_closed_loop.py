@@ -1,6 +1,6 @@
 """The first closed loop through separate processes over DDS: observation -> actor -> action -> next
 observation -> reward, with matching episode and step ids."""
-from era_ros.response import ParseError
+from era_ros.agent_framework.response import ParseError
 from tests.integration.graph import running_graph
 
 
@@ -22,7 +22,7 @@ def test_expert_episode_through_the_graph(tmp_path):
 
 def test_untrained_tiny_agent_runs_full_episode_and_is_penalised(tmp_path):
     nodes = [{"name": "sim_node", "executable": "era-sim-node", "parameters": {"suite": "low", "image_size": 112}},
-             {"name": "agent_node", "executable": "era-agent-node", "parameters": {"tiny_size": "xs", "max_new_tokens": 48}},
+             {"name": "agent_node", "executable": "era-agent-node", "parameters": {"tiny_size": "xs", "sampling.max_new_tokens": 48}},
              {"name": "reward_node", "executable": "era-reward-node"}]
     with running_graph(tmp_path, nodes) as client:
         r = client.run_episode("base", 0)

@@ -11,8 +11,8 @@ from era_msgs.msg import Observation as ObservationMsg
 from era_msgs.srv import Reset
 from rclpy.executors import SingleThreadedExecutor
 
-from era_ros import convert, topics
-from era_ros.interfaces import KIND_SKILL, KIND_VECTOR, AgentAction
+from era_ros.contract import convert, topics
+from era_ros.contract.messages import KIND_SKILL, KIND_VECTOR, AgentAction
 
 NS = "/driver_test"
 

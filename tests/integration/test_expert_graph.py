@@ -3,7 +3,7 @@ exactly the episodes where the expert alone succeeds: the ROS loop loses nothing
 import pytest
 
 from sim_node.cli import run_expert
-from sim_node.subsets import SUBSETS
+from era_ros.contract.subsets import SUBSETS
 from sim_node.suites import make_simulator
 from tests.integration.graph import running_graph
 

@@ -1,5 +1,5 @@
 """The reward node, as a separate process, publishes exactly the hand-computed rewards of the episodes in
-tests/era_ros/test_reward.py when a driver's sim states and an agent's actions reach it over DDS."""
+tests/era_ros/agent_framework/test_reward.py when a driver's sim states and an agent's actions reach it over DDS."""
 import subprocess
 import sys
 import time
@@ -11,8 +11,8 @@ import rclpy
 from era_msgs.msg import Reward as RewardMsg
 from rclpy.executors import SingleThreadedExecutor
 
-from era_ros import convert, topics
-from tests.era_ros.test_reward import HIGH_EPISODE, LOW_EPISODE, F, high_state, low_state
+from era_ros.contract import convert, topics
+from tests.era_ros.agent_framework.test_reward import HIGH_EPISODE, LOW_EPISODE, F, high_state, low_state
 
 NS = "/reward_test"
 

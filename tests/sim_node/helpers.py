@@ -2,7 +2,7 @@
 whole physics state (the determinism and "invalid changes nothing" checks compare it)."""
 import hashlib
 
-from era_ros.interfaces import KIND_SKILL, KIND_VECTOR, AgentAction
+from era_ros.contract.messages import KIND_SKILL, KIND_VECTOR, AgentAction
 
 
 def vector_action(sim, vector) -> AgentAction:

@@ -1,6 +1,6 @@
 import pytest
 
-from era_ros.interfaces import HIGH
+from era_ros.contract.messages import HIGH
 from sim_node.high_level.tasks import TASK_TYPES
 
 
@@ -44,7 +44,7 @@ def test_expert_replans_after_a_deviation(high_sim):
 
 
 def test_structurally_bad_actions_never_crash(high_sim):
-    from era_ros.interfaces import KIND_SKILL, KIND_VECTOR, AgentAction
+    from era_ros.contract.messages import KIND_SKILL, KIND_VECTOR, AgentAction
     from tests.sim_node.helpers import physics_digest
     high_sim.reset("base", 1)
     before = physics_digest(high_sim)

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from era_ros.interfaces import LOW
-from era_ros.visual_description import describe, left_to_right
+from era_ros.contract.messages import LOW
+from era_ros.agent_framework.visual_description import describe, left_to_right
 from sim_node.low_level.tasks import FAMILIES
 
 from tests.sim_node.helpers import physics_digest, vector_action
@@ -77,7 +77,7 @@ def test_families_and_references_differ_by_subset(low_sim):
 
 
 def test_nan_and_skill_actions_are_refused(low_sim):
-    from era_ros.interfaces import KIND_SKILL, AgentAction
+    from era_ros.contract.messages import KIND_SKILL, AgentAction
     low_sim.reset("base", 4)
     before = physics_digest(low_sim)
     nan = vector_action(low_sim, [float("nan"), 50, 30, 0, 60, 60, 1])

@@ -10,8 +10,8 @@ import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from era_ros.graph_runner import running_graph
-from era_ros.recorder import Recorder
+from era_ros.graph.runner import running_graph
+from era_ros.bags.recorder import Recorder
 
 EPISODES = {"low": [("base", 0), ("base", 1)], "high": [("base", 0), ("base", 1)]}
 

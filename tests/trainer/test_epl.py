@@ -16,7 +16,7 @@ import torch  # noqa: E402
 from agent_node.policy import Prompt  # noqa: E402
 from agent_node.tiny_model import sample_dialogue  # noqa: E402
 from trainer.epl import (CURRICULA, IGNORE_INDEX, EPLConfig, Stage, collate, encode_sample,  # noqa: E402
-                         epoch_batches, plan_steps, rank_micro_batches, resolve_curriculum, train)
+                         epoch_batches, plan_steps, plot_loss, rank_micro_batches, resolve_curriculum, train)
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample  # noqa: E402
 
 IMAGE_SIZE = 112
@@ -150,7 +150,10 @@ def test_overfit_loss_falls(model_dir, tmp_path):
 
 def test_resume_continues_with_the_same_state_and_losses(model_dir, tmp_path):
     """Two stages (1 + 2 epochs over 8 samples, 4 per step as 2 micro-batches of 2): 6 steps. A run cut at
-    step 3 (inside stage 2) and resumed gives the same later losses and optimizer state as the full run."""
+    step 3 (inside stage 2) and resumed is exact: bit for bit the same later losses, optimizer state and
+    final weights as the full run."""
+    from safetensors.torch import load_file
+
     data = {ENV_ANCHORED: make_samples(ENV_ANCHORED, 8, seed=4), TRAJ_AUG: make_samples(TRAJ_AUG, 8, seed=5)}
     common = dict(curriculum="env_anc+traj_aug", batch_size=4, micro_batch_size=2, save_interval=3, lr=2e-3)
     full = train(config(model_dir, tmp_path / "full", **common), data)
@@ -158,21 +161,34 @@ def test_resume_continues_with_the_same_state_and_losses(model_dir, tmp_path):
                            **common), data)
     assert full.steps == resumed.steps == 6
 
-    def rows(run):
-        return [line.split(",") for line in (tmp_path / run / "loss.csv").read_text().splitlines()[1:]]
+    def rows(run):  # without elapsed_s
+        return [line.split(",")[:-1] for line in (tmp_path / run / "loss.csv").read_text().splitlines()[1:]]
 
     assert [(r[1], r[2], r[3]) for r in rows("full")] == [("1", "env_anchored", "1")] * 2 + [
         ("2", "traj_aug", "1")] * 2 + [("2", "traj_aug", "2")] * 2
-    assert rows("resumed")[:3] == rows("full")[:3]  # history carried over from the checkpoint
-    for a, b in zip(rows("full")[3:], rows("resumed")[3:]):
-        assert a[:4] == b[:4] and float(a[4]) == pytest.approx(float(b[4]), abs=1e-5)
+    assert rows("resumed") == rows("full")  # steps 1-3 carried over from the checkpoint, 4-6 trained again
     a, b = (torch.load(tmp_path / run / "checkpoint-6" / "trainer_state.pt", weights_only=False)
             for run in ("full", "resumed"))
     assert a["scheduler"] == b["scheduler"] and (a["stage"], a["stage_step"]) == (b["stage"], b["stage_step"]) == (1, 4)
     for sa, sb in zip(a["optimizer"]["state"].values(), b["optimizer"]["state"].values()):
         assert int(sa["step"]) == int(sb["step"]) == 4
-        torch.testing.assert_close(sa["exp_avg_sq"], sb["exp_avg_sq"], atol=1e-9, rtol=1e-4)
+        assert torch.equal(sa["exp_avg"], sb["exp_avg"]) and torch.equal(sa["exp_avg_sq"], sb["exp_avg_sq"])
+    weights = [load_file(tmp_path / run / "model.safetensors") for run in ("full", "resumed")]
+    assert weights[0].keys() == weights[1].keys()
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
     assert sorted(p.name for p in (tmp_path / "full").glob("checkpoint-*")) == ["checkpoint-3", "checkpoint-6"]
+
+
+def test_loss_plot_draws_each_stage_in_its_own_colour(tmp_path):
+    from PIL import Image
+
+    rows = [{"step": s, "stage": 1 if s <= 3 else 2, "priors": "env_anchored" if s <= 3 else "traj_aug",
+             "loss": 7.0 - 0.5 * s} for s in range(1, 9)]
+    plot_loss(tmp_path / "loss.png", rows)
+    image = np.asarray(Image.open(tmp_path / "loss.png").convert("RGB")).astype(int)
+    assert image.shape == (360, 640, 3)
+    for colour in ((31, 119, 180), (255, 127, 14)):  # matplotlib's first two cycle colours: stage 1, stage 2
+        assert (np.abs(image - colour).sum(-1) < 30).sum() > 100, colour
 
 
 def test_time_budget_stops_with_a_checkpoint_and_latest_resumes(model_dir, tmp_path):

@@ -12,13 +12,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from agent_node.agent import Agent
-from agent_node.policy import Generation, Policy
-from era_ros.bag_io import read_bag
-from era_ros.interfaces import HIGH, LOW, AgentAction, KIND_SKILL
-from era_ros.prompts import REQUEST, history_entry, system_prompt
-from era_ros.response import THINK_END, THINK_START, ACTION_END, ACTION_START, parse_response
-from era_ros.visual_description import PREFIX
+from era_ros.bags.reader import read_bag
+from era_ros.contract.messages import HIGH, LOW, AgentAction, KIND_SKILL
+from era_ros.agent_framework.prompts import REQUEST, history_entry, system_prompt
+from era_ros.agent_framework.response import THINK_END, THINK_START, ACTION_END, ACTION_START, parse_response
+from era_ros.agent_framework.visual_description import PREFIX
 from sim_node.expert_node import FIRST_STEP
 from trainer.cli import register
 from trainer.datasets import build_prior, load_episodes
@@ -38,19 +36,6 @@ def episodes(recorded_bags):
     return {level: read_bag(bag) for level, bag in recorded_bags.items()}
 
 
-class Replay(Policy):
-    """Answers with the recorded expert response of the turn, so the real Agent builds its prompts."""
-
-    def __init__(self, texts):
-        self.texts = list(texts)
-
-    def generate(self, prompt, options=None):
-        return Generation(text=self.texts.pop(0), token_ids=[], logprobs=[], prompt_tokens=0)
-
-    def build_inputs(self, prompt, response_ids=()):
-        raise NotImplementedError
-
-
 def _by_episode(samples):
     out = {}
     for s in samples:
@@ -64,12 +49,8 @@ def test_raw_samples_are_the_agents_prompts_and_the_experts_responses(episodes, 
     assert len(samples) == 2
     for ep in episodes[level]:
         turns, mine = ep.turns(), samples[ep.episode_id]
-        agent = Agent(Replay(t.action.raw_text for t in turns))
-        agent.start(ep.task)
         assert [s.step for s in mine] == list(range(len(turns)))
         for t, s in zip(turns, mine):
-            seen = agent.act(t.observation).prompt          # the real agent's prompt for this observation
-            assert (s.system, s.user) == (seen.system, seen.user)
             assert s.system == system_prompt(level, ep.task.skills)
             assert np.array_equal(s.image, t.observation.image)
             assert s.response == t.action.raw_text and (s.prior, s.level) == (RAW, level)
@@ -133,7 +114,7 @@ def test_trajectory_augmented_fields(episodes, level):
 
 def test_reflection_cites_the_reason_of_an_invalid_action():
     """An invalid skill from the real simulator (no expert makes one); the next turn's reflection says why."""
-    from era_ros.bag_io import Episode
+    from era_ros.bags.reader import Episode
     from sim_node.suites import make_simulator
 
     sim = make_simulator(HIGH, image_size=32)

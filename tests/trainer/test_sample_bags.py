@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from era_ros.bag_io import read_bag
+from era_ros.bags.reader import read_bag
 from trainer.datasets import build_prior
 
 ROOT = Path(__file__).resolve().parents[2]

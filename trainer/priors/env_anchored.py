@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import json
 import random
-import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-from era_ros.bag_io import Episode
-from era_ros.interfaces import HIGH, LOW, KIND_SKILL, ObjectState
-from era_ros.visual_description import label, left_to_right
+from era_ros.bags.reader import Episode
+from era_ros.contract.action_space import parse_skill_name
+from era_ros.contract.messages import HIGH, LOW, KIND_SKILL, ObjectState
+from era_ros.agent_framework.visual_description import label, left_to_right
 from trainer.sample import ENV_ANCHORED, Sample
 
 MASKED_ACTION = "masked_action_modeling"
@@ -31,7 +31,6 @@ SUBTYPES = {HIGH: (MASKED_ACTION, REORDERING), LOW: (ABSOLUTE, RELATIVE, COMBINE
 
 MASK = "[MASK]"
 _ORDINALS = ("", "second ", "third ", "fourth ", "fifth ", "sixth ", "seventh ", "eighth ", "ninth ", "tenth ")
-_SKILL = re.compile(r"^(find|pick up|open|close|turn on|turn off|slice) (?:a |an |the )?(.+)$")
 
 
 @dataclass
@@ -63,18 +62,17 @@ def purposes(actions: list[str]) -> list[str]:
     """Why each skill is there, following what the robot holds and where it stands along the sequence."""
     held, at, out = "", "", []
     for action in actions:
-        m = _SKILL.match(action)
-        verb, obj = (m.group(1), m.group(2)) if m else (action, "")
+        verb, obj = parse_skill_name(action) or (action, "")
         if verb == "find":
             why = f"navigate to the {obj}, since an object must be located before the robot can interact with it"
             at = obj
         elif verb == "pick up":
             why = f"pick up the {obj}, which is possible now that the robot is next to it with a free hand"
             held = obj
-        elif action.startswith("put down"):
+        elif verb == "put down":
             why = (f"put the {held or 'object in hand'} down into the {at}" if at else "put down the object in hand")
             held = ""
-        elif action.startswith("drop"):
+        elif verb == "drop":
             why, held = f"drop the {held or 'object in hand'}", ""
         elif verb == "open":
             why = f"open the {obj} so that things can be put into it or taken out of it"

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from era_ros.interfaces import HIGH, LOW
+from era_ros.contract.messages import HIGH, LOW
 from trainer.sample import EXTERNAL, Sample
 
 OPENO1 = "openo1_sft"

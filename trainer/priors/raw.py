@@ -1,22 +1,20 @@
 """Raw trajectories: the expert's recorded responses as targets, with the prompts the agent would have
 seen at each turn.
 
-The prompts are not stored in a bag, so they are rebuilt through the agent's own context manager: the
-system prompt of the episode's level and skill set, then per turn the user prompt with the
-self-summarized interaction history, fed with the parse of each response exactly as the agent feeds it
-(agent_node.agent.Agent.act). A model fine-tuned on these samples is therefore trained on the very input
-layout it meets at deployment.
+The prompts are not stored in a bag, so they are rebuilt by the agent's own turn-prompt builder
+(era_ros.agent_framework.turn_prompt), fed with the parse of each response exactly as the agent feeds it.
+A model fine-tuned on these samples is therefore trained on the very input layout it meets at deployment.
 """
 from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-from era_ros.bag_io import Episode
-from era_ros.context import ContextConfig, ContextManager
-from era_ros.interfaces import KIND_SKILL, KIND_VECTOR, LOW, AgentAction
-from era_ros.prompts import additional_info, system_prompt
-from era_ros.response import format_skill_action, format_vector_action, parse_response
+from era_ros.bags.reader import Episode
+from era_ros.agent_framework.context import ContextConfig
+from era_ros.contract.messages import KIND_SKILL, KIND_VECTOR, AgentAction
+from era_ros.agent_framework.response import format_skill_action, format_vector_action, parse_response
+from era_ros.agent_framework.turn_prompt import TurnPrompts
 from trainer.sample import RAW, Sample
 
 
@@ -52,17 +50,14 @@ def trajectory_samples(episode: Episode, responses: list[str], prior: str,
     """One sample per turn, the target being ``responses[i]``; turn i's prompt holds the parse of the
     earlier responses, so augmented thoughts also appear in the history as the model will write them."""
     task = episode.task
-    system = system_prompt(task.level, task.skills)
-    manager = ContextManager(context)
-    manager.reset(task.instruction)
+    prompts = TurnPrompts(context)
+    prompts.start(task)
     samples = []
     for turn, response in zip(episode.turns(), responses, strict=True):
         obs = turn.observation
-        info = additional_info(obs.objects) if task.level == LOW else None
-        samples.append(Sample(prior=prior, system=system, user=manager.prompt(info), image=obs.image,
+        samples.append(Sample(prior=prior, system=prompts.system, user=prompts.user_prompt(obs), image=obs.image,
                               response=response, level=task.level, episode_id=episode.episode_id, step=obs.step))
-        parsed = parse_response(response, task.level, task.skills)
-        manager.record(obs.step, parsed.thought, parsed.action_text, turn.feedback)
+        prompts.record(obs.step, parse_response(response, task.level, task.skills))
     return samples
 
 

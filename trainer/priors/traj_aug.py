@@ -18,11 +18,11 @@ from typing import Protocol
 
 import numpy as np
 
-from era_ros.action_space import GRIPPER_CLOSED, GRIPPER_OPEN
-from era_ros.bag_io import Episode, Turn
-from era_ros.interfaces import LOW, AgentAction, ObjectState, TaskInfo
-from era_ros.response import ThoughtFields, format_response, format_thought
-from era_ros.visual_description import describe, label, left_to_right
+from era_ros.contract.action_space import GRIPPER_CLOSED, GRIPPER_OPEN
+from era_ros.bags.reader import Episode, RecordedTurn
+from era_ros.contract.messages import LOW, AgentAction, ObjectState, TaskInfo
+from era_ros.agent_framework.response import ThoughtFields, format_response, format_thought
+from era_ros.agent_framework.visual_description import describe, label, left_to_right
 from trainer.priors.raw import TrajectoryConfig, action_text, trajectory_samples, usable
 from trainer.sample import TRAJ_AUG, Sample
 
@@ -39,15 +39,15 @@ class TurnContext:
     the expert's remaining actions and the reflection can cite the feedback of the last one."""
 
     task: TaskInfo
-    turns: tuple[Turn, ...]
+    turns: tuple[RecordedTurn, ...]
     index: int
 
     @property
-    def turn(self) -> Turn:
+    def turn(self) -> RecordedTurn:
         return self.turns[self.index]
 
     @property
-    def previous(self) -> Turn | None:
+    def previous(self) -> RecordedTurn | None:
         return self.turns[self.index - 1] if self.index else None
 
     @property

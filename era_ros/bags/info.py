@@ -1,0 +1,43 @@
+"""`era bag info`: topics, message counts, episodes and duration of recorded bags."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from rosbags.highlevel import AnyReader
+
+from era_ros.bags.reader import read_bag
+from era_ros.bags.typestore import typestore
+from era_ros.cli.report import add_report_command, report
+
+
+def info(args) -> int:
+    rows, data, code = [], {}, 0
+    for path in args.bags:
+        try:
+            with AnyReader([Path(path)], default_typestore=typestore()) as reader:
+                counts = {c.topic: c.msgcount for c in reader.connections}
+                duration = (reader.end_time - reader.start_time) / 1e9 if reader.message_count else 0.0
+            episodes = read_bag(path)
+        except Exception as exc:
+            print(f"era bag info: error: cannot read bag {path}: {exc}", file=sys.stderr)
+            code = 1
+            continue
+        complete = [e for e in episodes if e.complete]
+        data[str(path)] = {"topics": counts, "messages": sum(counts.values()), "duration_s": duration,
+                           "episodes": len(episodes), "complete_episodes": len(complete),
+                           "successful_episodes": sum(e.success for e in complete)}
+        for topic, n in sorted(counts.items()):
+            rows.append([str(path), topic, n])
+        rows.append([str(path), f"= {len(episodes)} episodes ({len(complete)} complete, "
+                     f"{sum(e.success for e in complete)} successful), {duration:.1f} s", sum(counts.values())])
+    report("Bag contents", ["bag", "topic", "messages"], rows, data, args.json)
+    return code
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("bag", help="inspect recorded bags")
+    sub = p.add_subparsers(dest="bag_command", required=True)
+    i = add_report_command(sub, "info", info, "topics, counts, episodes and duration of bags", __doc__,
+                           "{bag: {topics, messages, duration_s, episodes, complete_episodes, successful_episodes}}.")
+    i.add_argument("bags", nargs="+", help="bag folders")

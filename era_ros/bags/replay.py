@@ -1,0 +1,85 @@
+"""`era replay`: play recorded bags back onto live topics.
+
+Replay publishes a bag's raw messages again, with the QoS of the contract, optionally under another
+namespace, with the original timing, a rate factor, or as fast as the subscribers acknowledge them — so
+a recorded episode can drive an agent node as if the simulator were there.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from rosbags.highlevel import AnyReader
+
+from era_ros.bags.reader import BagError, split_topic
+from era_ros.bags.typestore import typestore
+from era_ros.cli.report import add_report_command, report
+from era_ros.contract import topics
+
+
+def replay(args) -> int:
+    import rclpy
+    from rclpy.duration import Duration
+
+    from era_ros.bags.recorder import message_class
+
+    rclpy.init()
+    node = rclpy.create_node("replay")
+    publishers, sent = {}, 0
+    try:
+        with AnyReader([Path(args.bag)], default_typestore=typestore()) as reader:
+            conns = []
+            for c in reader.connections:
+                namespace, base = split_topic(c.topic)
+                if args.topics and base not in args.topics and c.topic not in args.topics:
+                    continue
+                name = f"{args.namespace.rstrip('/')}/{base}" if args.namespace else c.topic
+                publishers[c.id] = node.create_publisher(message_class(c.msgtype), name,
+                                                         topics.QOS.get(base, topics.TURN_QOS))
+                conns.append(c)
+            if not conns:
+                raise BagError(f"{args.bag}: no topic to replay")
+            deadline = time.monotonic() + args.wait
+            while any(p.get_subscription_count() < args.subscribers for p in publishers.values()) \
+                    and time.monotonic() < deadline:
+                time.sleep(0.05)  # give late subscribers a chance before the first message goes out
+            start_wall, start_bag = time.monotonic(), None
+            for conn, stamp, raw in reader.messages(connections=conns):
+                if args.mode == "timed":
+                    start_bag = stamp if start_bag is None else start_bag
+                    delay = start_wall + (stamp - start_bag) / 1e9 / args.rate - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+                pub = publishers[conn.id]
+                pub.publish(bytes(raw))   # raw CDR: rclpy publishes serialized bytes as they are
+                if args.mode == "fast":
+                    pub.wait_for_all_acked(Duration(seconds=args.ack_timeout))
+                sent += 1
+    except BagError as exc:
+        print(f"era replay: error: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:
+        print(f"era replay: error: cannot replay {args.bag}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        time.sleep(args.linger)  # latched topics stay available a moment for late joiners
+        node.destroy_node()
+        rclpy.try_shutdown()
+    report(f"Replayed {sent} messages from {args.bag}", ["messages"], [[sent]], {"messages": sent}, args.json)
+    return 0
+
+
+def register(subparsers) -> None:
+    r = add_report_command(subparsers, "replay", replay, "publish a bag back onto live topics", __doc__, "messages.")
+    r.add_argument("bag", help="bag folder")
+    r.add_argument("--namespace", default="", help="publish under this namespace instead of the recorded one")
+    r.add_argument("--topics", nargs="+", help="only these topics (relative names, e.g. observation task_info)")
+    r.add_argument("--mode", choices=["timed", "fast"], default="timed",
+                   help="timed: original timing divided by --rate; fast: each message as soon as every "
+                        "subscriber acknowledged the previous one")
+    r.add_argument("--rate", type=float, default=1.0, help="timed mode: speed factor (2 = twice as fast)")
+    r.add_argument("--wait", type=float, default=10.0, help="seconds to wait for subscribers before starting")
+    r.add_argument("--subscribers", type=int, default=1, help="subscribers each topic should have before starting")
+    r.add_argument("--ack-timeout", type=float, default=10.0, help="fast mode: seconds to wait for acknowledgements")
+    r.add_argument("--linger", type=float, default=1.0, help="seconds to stay up after the last message")

@@ -1,0 +1,47 @@
+"""The topic/service contract of one environment namespace, and the QoS each part needs.
+
+Names are relative so `-r __ns:=/env0` puts a whole graph in its own namespace. The per-turn exchange
+(observation, action, sim state, reward) is reliable: losing one message stalls an episode. Camera and
+object topics are for viewers and recorders and use sensor-data QoS, as cameras do in ROS. Task info,
+sim states, actions and rewards are durable (below).
+"""
+from __future__ import annotations
+
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
+
+OBSERVATION = "observation"
+CAMERA = "camera/image_raw"
+OBJECTS = "objects"
+ACTION = "action"
+SIM_STATE = "sim_state"
+REWARD = "reward"
+TASK_INFO = "task_info"
+RESET = "reset"
+TRAINING_STEP = "training_step"   # std_msgs/UInt32, latched: the trainer's update count (reward shaping limit)
+
+TURN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+SENSOR_QOS = qos_profile_sensor_data
+# Durable (transient local, the last 10 kept): a reader that discovery matches late still receives what
+# it missed. Task info needs it so late joiners learn the skill set; sim states, actions and rewards need
+# it because a reader matched a moment after an episode started (the reward node by the agent's writer,
+# say: participants discover each other pair by pair) would otherwise lose the first turns for good.
+# Observations stay volatile: a late agent must not answer old turns. The driver instead holds the first
+# observation back until it matched the readers the resetting client sees (the Reset handshake). The
+# `training_step` counter is durable like task info.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def message_types():
+    """Topic name -> message class of the contract (imported lazily: era_msgs needs the ROS libraries)."""
+    from era_msgs.msg import AgentAction, ObjectArray, Observation, Reward, SimState, TaskInfo
+    from sensor_msgs.msg import Image
+
+    return {OBSERVATION: Observation, CAMERA: Image, OBJECTS: ObjectArray, ACTION: AgentAction,
+            SIM_STATE: SimState, REWARD: Reward, TASK_INFO: TaskInfo}
+
+
+QOS = {OBSERVATION: TURN_QOS, CAMERA: SENSOR_QOS, OBJECTS: SENSOR_QOS, ACTION: LATCHED_QOS,
+       SIM_STATE: LATCHED_QOS, REWARD: LATCHED_QOS, TASK_INFO: LATCHED_QOS}

@@ -1,0 +1,108 @@
+"""What makes our console scripts behave like `ros2 run` executables.
+
+ros2cli and launch are not available as wheels, so every node's `main(args=None)` goes through `run_node`:
+rclpy parses `--ros-args` (``-p name:=value``, ``--params-file``, ``-r __ns:=/env0``, ...), a bare
+``--params-file FILE`` before ``--ros-args`` is accepted too, SIGINT and SIGTERM end the process quietly
+with exit code 0, and each node's parameters come from a config dataclass so that every parameter is
+declared with its help string as description.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import sys
+import typing
+from collections.abc import Callable
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+import rclpy  # noqa: E402
+from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
+from rclpy.exceptions import ParameterException  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+
+def split_args(argv: list[str], prog: str, description: str) -> list[str]:
+    """Handle the non-ROS flags (--help, a bare --params-file) and return the argv rclpy should see."""
+    if "--ros-args" in argv:
+        cut = argv.index("--ros-args")
+        ours, ros = argv[:cut], argv[cut:]
+    else:
+        ours, ros = argv, []
+    parser = argparse.ArgumentParser(prog=prog, description=description, epilog=(
+        "ROS arguments follow --ros-args, e.g. --ros-args -p image_size:=224 -r __ns:=/env0 "
+        "--params-file params.yaml (the file's ros__parameters section)."))
+    parser.add_argument("--params-file", action="append", default=[],
+                        help="YAML file with a <node name>: ros__parameters: section (repeatable)")
+    opts = parser.parse_args(ours)
+    extra = [a for f in opts.params_file for a in ("--params-file", f)]
+    if extra:
+        ros = (ros or ["--ros-args"]) + extra
+    return [prog] + ros
+
+
+def declare_config(node: Node, config_cls):
+    """Declare one ROS parameter per field of a config dataclass and return the filled-in config.
+
+    A field that is itself a dataclass (a core's config nested in a node's) becomes dotted parameters,
+    ``sampling.temperature``, so each setting keeps the one default its core gives it. A field whose type
+    admits None takes ``none`` (any case) for None. The field's metadata["help"] becomes the parameter
+    description (shown by `ros2 param describe`).
+    """
+    values: dict[str, object] = {}
+    config = _declare_fields(node, config_cls(), "", values)
+    node.get_logger().info("parameters: " + ", ".join(f"{k}={v!r}" for k, v in values.items()))
+    return config
+
+
+def _declare_fields(node: Node, defaults, prefix: str, declared: dict):
+    hints = typing.get_type_hints(type(defaults))
+    values = {}
+    for f in dataclasses.fields(defaults):
+        default, name = getattr(defaults, f.name), prefix + f.name
+        if dataclasses.is_dataclass(default):
+            values[f.name] = _declare_fields(node, default, name + ".", declared)
+            continue
+        optional = type(None) in typing.get_args(hints[f.name])
+        descriptor = ParameterDescriptor(description=f.metadata.get("help", ""), dynamic_typing=optional)
+        value = node.declare_parameter(name, default, descriptor).value
+        if optional and (value is None or (isinstance(value, str) and value.lower() == "none")):
+            value = None
+        elif isinstance(default, float) and isinstance(value, int):
+            value = float(value)
+        elif isinstance(default, (list, tuple)):
+            value = type(default)(value)
+        values[f.name] = declared[name] = value
+    return dataclasses.replace(defaults, **values)
+
+
+def run_node(make_node: Callable[[], Node | list[Node]], args: list[str] | None, prog: str,
+             description: str) -> int:
+    """Init rclpy, build the node (or several composed in one process, sharing one executor thread),
+    spin until SIGINT/SIGTERM or shutdown, clean up; returns the exit code."""
+    argv = split_args(list(sys.argv[1:] if args is None else args), prog, description)
+    rclpy.init(args=argv)
+    nodes: list[Node] = []
+    executor = SingleThreadedExecutor()  # before the nodes: a signal during their start-up then ends cleanly
+    try:
+        made = make_node()
+        nodes = made if isinstance(made, list) else [made]
+        for node in nodes:
+            executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterException as exc:  # a -p or params-file value of the wrong type: the user's to fix
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM shut the context down while the node was still being built: a normal stop
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,80 @@
+"""The reward node: turns the driver's ground truth into ERA's process-level reward, turn by turn.
+
+It pairs the action of step t with the sim state before it (step t: what the agent looked at, which its
+visual description is judged against) and the one after it (step t+1: success and subgoals), so it works
+whatever order DDS delivers the two topics in. The reward itself is era_ros.agent_framework.reward, free of ROS.
+"""
+from __future__ import annotations
+
+import sys
+
+from era_msgs.msg import AgentAction as AgentActionMsg
+from era_msgs.msg import SimState as SimStateMsg
+from rclpy.node import Node
+from std_msgs.msg import UInt32
+
+from era_ros.contract import convert, topics
+from era_ros.graph.node_runtime import declare_config, run_node
+from era_ros.agent_framework.reward import RewardConfig, RewardTracker
+
+
+
+class RewardNode(Node):
+    def __init__(self):
+        super().__init__("reward_node")
+        self.config = declare_config(self, RewardConfig)
+        self.tracker = RewardTracker(self.config)
+        self.training_step = 0
+        self.episode = ""
+        self.states: dict[tuple[str, int], object] = {}
+        self.actions: dict[tuple[str, int], object] = {}
+        self.done: set[str] = set()
+        self.pub = self.create_publisher(topics.message_types()[topics.REWARD], topics.REWARD, topics.QOS[topics.REWARD])
+        self.create_subscription(SimStateMsg, topics.SIM_STATE, self.on_state, topics.QOS[topics.SIM_STATE])
+        self.create_subscription(AgentActionMsg, topics.ACTION, self.on_action, topics.QOS[topics.ACTION])
+        self.create_subscription(UInt32, topics.TRAINING_STEP, self.on_training_step, topics.LATCHED_QOS)
+
+    def on_training_step(self, msg: UInt32) -> None:
+        self.training_step = int(msg.data)
+
+    def on_state(self, msg: SimStateMsg) -> None:
+        state = convert.msg_to_sim_state(msg)
+        if state.step == 0:
+            self.start_episode(state)
+        self.states[(state.episode_id, state.step)] = state
+        self.try_reward(state.episode_id, state.step - 1)
+
+    def on_action(self, msg: AgentActionMsg) -> None:
+        action = convert.msg_to_action(msg)
+        self.actions.setdefault((action.episode_id, action.step), action)
+        self.try_reward(action.episode_id, action.step)
+
+    def start_episode(self, initial) -> None:
+        self.tracker.reset(initial, self.training_step)
+        self.episode = initial.episode_id
+        keep = {initial.episode_id}
+        self.states = {k: v for k, v in self.states.items() if k[0] in keep}
+        self.actions = {k: v for k, v in self.actions.items() if k[0] in keep}
+
+    def try_reward(self, episode: str, step: int) -> None:
+        """Publish the reward of `step` once its action and both surrounding states are here."""
+        key = (episode, step)
+        if episode != self.episode or step < 0 or episode in self.done:
+            return
+        prev, cur, action = self.states.get(key), self.states.get((episode, step + 1)), self.actions.get(key)
+        if prev is None or cur is None or action is None:
+            return
+        reward = self.tracker.step(prev, cur, action)
+        self.pub.publish(convert.reward_to_msg(reward, self.get_clock().now().to_msg()))
+        del self.states[key], self.actions[key]
+        if reward.done:
+            self.done.add(episode)
+        self.get_logger().debug(f"{episode}/{step}: r={reward.total:+.2f} ({reward.detail})")
+
+
+def main(args=None):
+    return run_node(RewardNode, args, "era-reward-node", __doc__)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,59 @@
+"""Run a node graph in the background and drive its episodes: what the demo, data collection and
+evaluation all do. The graph goes through `era launch` (one process per node), so everything crosses DDS
+exactly as it does for a user who starts the nodes by hand."""
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import rclpy
+import yaml
+
+from era_ros.graph.episode_client import EpisodeClient
+
+
+class GraphError(RuntimeError):
+    """The graph's launcher did not end cleanly; the message carries the end of its log."""
+
+
+@contextlib.contextmanager
+def running_graph(nodes: list[dict], namespace: str = "/env0", workdir: str | Path | None = None,
+                  timeout: float = 180.0, env: dict | None = None):
+    """Yield an EpisodeClient for `namespace` once reset service, actor and reward are up; stop all nodes
+    on exit and raise GraphError if the launcher or any node failed."""
+    workdir = Path(workdir or tempfile.mkdtemp(prefix="era-graph-"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    graph = workdir / f"graph{namespace.replace('/', '_')}.yaml"
+    graph.write_text(yaml.safe_dump({"nodes": [{"namespace": namespace, **n} for n in nodes]}))
+    log = graph.with_suffix(".log")
+    with open(log, "w") as out:
+        proc = subprocess.Popen([sys.executable, "-u", "-m", "era_ros.cli", "launch", str(graph)],
+                                stdout=out, stderr=subprocess.STDOUT, env={**os.environ, **(env or {})})
+    own_rclpy = not rclpy.ok()
+    if own_rclpy:
+        rclpy.init()
+    client = EpisodeClient(namespace, node_name=f"episode_client{namespace.replace('/', '_')}")
+    failure = None
+    try:
+        client.wait_for_graph(timeout)
+        yield client
+    finally:
+        client.close()
+        if own_rclpy:
+            rclpy.try_shutdown()
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        text = log.read_text()
+        if proc.returncode != 0 or "Traceback" in text:
+            failure = GraphError(f"graph {graph} ended with exit code {proc.returncode}; log {log}:\n{text[-3000:]}")
+    if failure:
+        raise failure

@@ -1,0 +1,87 @@
+"""`era collect`: scripted demonstrations through the real graph, recorded to one bag per run.
+
+Starts the simulator with its expert and the reward node (`era launch`), and `era record` on the same
+namespace, then runs the requested episodes; every observation, action, sim state and reward of every
+turn lands in the bag exactly as DDS delivered it. Episode boundaries are recoverable from the episode
+ids (era_ros.bags.reader groups by them). Prints expert success per subset.
+"""
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from era_ros.cli.report import add_report_command, report
+from era_ros.contract import topics
+from era_ros.graph.episode_client import subset_summary
+from era_ros.graph.runner import running_graph
+
+RECORDED = [topics.OBSERVATION, topics.TASK_INFO, topics.SIM_STATE, topics.ACTION, topics.REWARD]
+
+
+def wait_for_recorder(client, timeout: float = 60.0) -> None:
+    """Block until the recorder reads every recorded topic in the client's graph: from then on each reset
+    counts its readers, and the driver holds the episode's first messages back until it matched them."""
+    deadline = time.monotonic() + timeout
+    for topic in RECORDED:
+        name = f"{client.namespace}/{topic}"
+        while not any(i.node_name == "recorder" for i in client.node.get_subscriptions_info_by_topic(name)):
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the recorder did not subscribe {name} within {timeout:.0f} s")
+            time.sleep(0.05)
+
+
+def collect(suite: str, subsets: list[str], episodes: int, split: str, out: Path, image_size: int,
+            namespace: str = "/collect", storage: str = "mcap", first_index: int = 0, progress=print) -> dict:
+    nodes = [{"name": "sim_node", "executable": "era-expert-node",
+              "parameters": {"suite": suite, "image_size": image_size}},
+             {"name": "reward_node", "executable": "era-reward-node"}]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    # camera/image_raw and objects repeat what the observation carries: not recorded, half the bag size
+    recorder = subprocess.Popen([sys.executable, "-m", "era_ros.cli", "record", "-o", str(out), "--namespace",
+                                 namespace, "--storage", storage, "--topics", *RECORDED],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        with running_graph(nodes, namespace) as client:
+            wait_for_recorder(client)
+            results = client.run_episodes(subsets, episodes, split, first_index, on_episode=lambda r: progress(
+                f"[collect] {suite}/{r.subset}/{split}/{r.index}: success={r.success} steps={r.steps}"))
+            time.sleep(1.0)  # the last rewards reach the recorder too
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        log, _ = recorder.communicate(timeout=60)
+    if recorder.returncode != 0:
+        raise RuntimeError(f"the recorder failed (exit {recorder.returncode}):\n{log}")
+    return {"bag": str(out), "suite": suite, "split": split, "subsets": subset_summary(results)}
+
+
+def run(args) -> int:
+    out = Path(args.output or f"bags/recordings/collect_{args.suite}_{time.strftime('%Y%m%d_%H%M%S')}")
+    if out.exists():
+        print(f"era collect: error: {out} already exists", file=sys.stderr)
+        return 2
+    start = time.monotonic()
+    result = collect(args.suite, args.subsets, args.episodes, args.split, out, args.image_size,
+                     args.namespace, args.storage, args.first_index)
+    result["wall_s"] = time.monotonic() - start
+    rows = [[s, v["episodes"], v["success"], f"{v['success_rate']:.0%}"] for s, v in result["subsets"].items()]
+    report(f"Expert demonstrations through the graph -> {out} ({result['wall_s']:.0f} s)",
+           ["subset", "episodes", "success", "rate"], rows, result, args.json)
+    return 0
+
+
+def register(subparsers) -> None:
+    p = add_report_command(subparsers, "collect", run, "record scripted demonstrations through the ROS graph",
+                           __doc__, "bag, suite, split, wall_s, subsets{name: {episodes, success, success_rate, mean_return}}.")
+    p.add_argument("--suite", choices=["low", "high"], required=True, help="task level")
+    p.add_argument("--subsets", nargs="+", default=["base", "complex", "visual"], help="subsets to collect")
+    p.add_argument("--episodes", type=int, default=10, help="episodes per subset")
+    p.add_argument("--split", choices=["train", "eval"], default="train",
+                   help="train: training seeds (demonstrations); eval: the fixed evaluation list")
+    p.add_argument("--first-index", type=int, default=0, help="index of the first episode of each subset")
+    p.add_argument("--image-size", type=int, default=224, help="camera image side in pixels")
+    p.add_argument("--namespace", default="/collect", help="namespace of the collection graph")
+    p.add_argument("--storage", choices=["mcap", "sqlite3"], default="mcap", help="bag storage plugin")
+    p.add_argument("-o", "--output", help="bag folder (default bags/recordings/collect_<suite>_<time>)")
