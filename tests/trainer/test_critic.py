@@ -1,0 +1,56 @@
+"""The critic: one value per prompt from the last prompt position, zero before training, saved and
+loaded back exactly, and fitted by the clipped value loss."""
+import os
+import random
+
+os.environ["HF_HUB_OFFLINE"] = "1"
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import torch  # noqa: E402
+
+from agent_node.policy import Prompt  # noqa: E402
+from trainer.critic import HEAD_FILE, Critic  # noqa: E402
+from trainer.ppo_loss import value_loss  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    from agent_node.tiny_model import init_tiny_model
+
+    return init_tiny_model(tmp_path_factory.mktemp("critic") / "xs", size="xs", image_size=56, seed=0)
+
+
+def prompts(n=2):
+    from agent_node.tiny_model import sample_dialogue
+
+    rng = random.Random(5)
+    out = []
+    for i in range(n):
+        system, user, _ = sample_dialogue(rng, ("low", "high")[i % 2])
+        out.append(Prompt(system, user, np.random.default_rng(i).integers(0, 256, (56, 56, 3), dtype=np.uint8)))
+    return out
+
+
+def test_untrained_head_says_zero_and_a_fit_moves_it(folder, tmp_path):
+    critic = Critic(folder)
+    batch = prompts()
+    with torch.no_grad():
+        assert [critic.value(p).item() for p in batch] == [0.0, 0.0]
+    targets = torch.tensor([1.0, -1.0])
+    optimizer = torch.optim.AdamW([p for p in critic.parameters() if p.requires_grad], lr=1e-2)
+    losses = []
+    for _ in range(20):
+        values = torch.stack([critic.value(p) for p in batch])
+        loss = value_loss(values, values.detach(), targets - values.detach(), clip=0)  # regress on A + V_old
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        losses.append(loss.item())
+    assert losses[-1] < 0.1 * losses[0]
+
+    critic.save_pretrained(tmp_path / "critic")
+    assert (tmp_path / "critic" / HEAD_FILE).exists()
+    again = Critic(tmp_path / "critic")
+    with torch.no_grad():
+        assert [again.value(p).item() for p in batch] == [critic.value(p).item() for p in batch]

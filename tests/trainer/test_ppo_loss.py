@@ -1,0 +1,116 @@
+"""The PPO objectives against a direct evaluation of the seed's formulas, and a few updates on the real
+tiny policy that move probability towards the response with the higher advantage."""
+import math
+import os
+import random
+
+os.environ["HF_HUB_OFFLINE"] = "1"
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import torch  # noqa: E402
+
+from agent_node.policy import Prompt, SamplingOptions  # noqa: E402
+from trainer.advantages import turn_advantages_per_token  # noqa: E402
+from trainer.ppo_loss import entropy, kl_to_reference, policy_loss, value_loss  # noqa: E402
+
+
+def batch(seed=0, lengths=(3, 1, 5)):
+    g = torch.Generator().manual_seed(seed)
+    old = [-torch.rand(n, generator=g) * 3 for n in lengths]
+    new = [o + (torch.rand(n, generator=g) - 0.5) for o, n in zip(old, lengths)]   # ratios e^-0.5 .. e^0.5
+    adv = torch.tensor([1.5, -0.7, 0.3])
+    return new, old, adv
+
+
+def test_policy_loss_is_the_papers_formula():
+    new, old, adv = batch()
+    per_token = turn_advantages_per_token(adv.tolist(), [len(o) for o in old])
+    loss, stats = policy_loss(new, old, [torch.tensor(a) for a in per_token], clip=0.2)
+    turns, clipped, n = [], 0, 0
+    for y_new, y_old, a in zip(new, old, adv.tolist()):
+        terms = []
+        for lp, lq in zip(y_new.tolist(), y_old.tolist()):
+            rho = math.exp(lp - lq)
+            terms.append(min(rho * a, min(max(rho, 0.8), 1.2) * a))
+            clipped += abs(rho - 1) > 0.2
+            n += 1
+        turns.append(sum(terms) / len(terms))                 # (1/|y_t|) sum_i
+    assert loss.item() == pytest.approx(-sum(turns) / len(turns), abs=1e-6)   # mean over turns
+    assert stats.clip_fraction == pytest.approx(clipped / n)
+
+
+def test_token_mean_weighs_every_token_alike():
+    new, old, adv = batch()
+    per_token = [torch.full_like(o, float(a)) for o, a in zip(old, adv)]
+    loss, _ = policy_loss(new, old, per_token, token_mean=True)
+    rho = torch.cat(new).sub(torch.cat(old)).exp()
+    a = torch.cat(per_token)
+    assert loss.item() == pytest.approx(-torch.min(rho * a, rho.clamp(0.8, 1.2) * a).mean().item(), abs=1e-6)
+
+
+def test_ratios_start_at_one_and_nothing_is_clipped():
+    _, old, adv = batch()
+    per_token = turn_advantages_per_token(adv.tolist(), [len(o) for o in old])
+    loss, stats = policy_loss([o.clone() for o in old], old, [torch.tensor(a) for a in per_token])
+    assert stats.clip_fraction == 0 and stats.approx_kl == pytest.approx(0, abs=1e-7)
+    assert loss.item() == pytest.approx(-adv.mean().item(), abs=1e-6)
+
+
+def test_value_loss_is_the_clipped_regression_to_a_plus_v_old():
+    values = torch.tensor([0.0, 2.0, -1.0])
+    old = torch.tensor([0.2, 1.0, -1.1])
+    adv = torch.tensor([1.0, 0.5, -0.4])
+    # targets A + V_old = [1.2, 1.5, -1.5]; V clipped to V_old +- 0.5 = [0.0, 1.5, -1.0]
+    unclipped = [(0.0 - 1.2) ** 2, (2.0 - 1.5) ** 2, (-1.0 + 1.5) ** 2]
+    clipped = [(0.0 - 1.2) ** 2, (1.5 - 1.5) ** 2, (-1.0 + 1.5) ** 2]
+    expected = 0.5 * sum(max(u, c) for u, c in zip(unclipped, clipped)) / 3
+    assert value_loss(values, old, adv, clip=0.5).item() == pytest.approx(expected)
+    assert value_loss(values, old, adv, clip=0).item() == pytest.approx(0.5 * sum(unclipped) / 3)
+
+
+def test_entropy_and_kl_by_hand():
+    uniform = torch.zeros(2, 4)                        # two tokens, 4-way uniform: entropy log 4 each
+    assert entropy([uniform]).item() == pytest.approx(math.log(4))
+    same = [torch.tensor([-1.0, -2.0])]
+    assert kl_to_reference(same, same).item() == pytest.approx(0.0)
+    r = -0.5                                           # log ref - log new
+    assert kl_to_reference([torch.tensor([0.0])], [torch.tensor([r])]).item() == pytest.approx(math.exp(r) - 1 - r)
+
+
+@pytest.fixture(scope="module")
+def policy(tmp_path_factory):
+    from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+    from agent_node.tiny_model import init_tiny_model
+
+    folder = init_tiny_model(tmp_path_factory.mktemp("ppo") / "xs", size="xs", image_size=56, seed=0)
+    return HFPolicy(HFPolicyConfig(model=str(folder), device="cpu"))
+
+
+def test_a_few_updates_raise_the_high_advantage_response(policy):
+    from agent_node.tiny_model import sample_dialogue
+
+    system, user, _ = sample_dialogue(random.Random(3), "low")
+    prompt = Prompt(system, user, np.random.default_rng(3).integers(0, 256, (56, 56, 3), dtype=np.uint8))
+    options = SamplingOptions(max_new_tokens=12, temperature=1.0)
+    good, bad = (policy.generate(prompt, SamplingOptions(**{**options.__dict__, "seed": s})) for s in (1, 2))
+    assert good.token_ids != bad.token_ids
+    old = [torch.tensor(g.logprobs) for g in (good, bad)]
+    adv = [torch.full((len(g.token_ids),), a) for g, a in ((good, 1.0), (bad, -1.0))]
+    policy.model.train()
+    optimizer = torch.optim.AdamW([p for p in policy.model.parameters() if p.requires_grad], lr=1e-3)
+
+    def scored():
+        return [policy.response_logprobs(prompt, g.token_ids, options.temperature) for g in (good, bad)]
+
+    with torch.no_grad():
+        before = [lp.sum().item() for lp in scored()]
+    for _ in range(4):
+        loss, _ = policy_loss(scored(), old, adv)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    with torch.no_grad():
+        after = [lp.sum().item() for lp in scored()]
+    policy.model.eval()
+    assert after[0] > before[0] and after[1] < before[1], (before, after)

@@ -1,0 +1,51 @@
+"""The critic V_phi(x_t) of turn-level PPO: a separate VLM, initialised from the EPL checkpoint as the
+actor is, with a scalar head on the hidden state of the last prompt position.
+
+The paper's value function sees the state input alone (observation, instruction, interaction history),
+never the response, so one forward over the turn's prompt gives V(x_t). The head starts at zero output
+(zero weights and bias) so the critic's first estimates do not depend on a random head; the critic
+warm-up fits it before the actor moves. Saved as the backbone's `save_pretrained` folder plus
+`value_head.safetensors`, so the backbone part opens with plain transformers.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from safetensors.torch import load_file, save_file
+
+from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+
+HEAD_FILE = "value_head.safetensors"
+
+
+class Critic(torch.nn.Module):
+    def __init__(self, folder: str | Path, device: str = "cpu", freeze_vision: bool = False):
+        super().__init__()
+        # The policy backend loads the folder exactly as the actor does (processor, ERA tokens, dtype).
+        self.backbone = HFPolicy(HFPolicyConfig(model=str(folder), device=device, freeze_vision=freeze_vision))
+        hidden = self.backbone.model.config.text_config.hidden_size
+        self.head = torch.nn.Linear(hidden, 1).to(self.backbone.device)
+        head_file = Path(folder) / HEAD_FILE
+        if head_file.exists():
+            self.head.load_state_dict(load_file(str(head_file), device=str(self.backbone.device)))
+        else:
+            torch.nn.init.zeros_(self.head.weight)
+            torch.nn.init.zeros_(self.head.bias)
+
+    def build_inputs(self, prompt):
+        return self.backbone.build_inputs(prompt)
+
+    def forward(self, inputs) -> torch.Tensor:
+        """One value per row of ``inputs``, read at each row's last attended position (either padding side)."""
+        hidden = self.backbone.model.model(**inputs).last_hidden_state
+        mask = inputs["attention_mask"]
+        last = mask.shape[1] - 1 - mask.flip(1).argmax(1)
+        return self.head(hidden[torch.arange(hidden.shape[0], device=hidden.device), last]).squeeze(-1).float()
+
+    def value(self, prompt) -> torch.Tensor:
+        return self(self.build_inputs(prompt))[0]
+
+    def save_pretrained(self, out_dir: str | Path) -> None:
+        self.backbone.save_pretrained(out_dir)
+        save_file({k: v.contiguous() for k, v in self.head.state_dict().items()}, str(Path(out_dir) / HEAD_FILE))
