@@ -107,15 +107,17 @@ class HFPolicy(Policy):
             frozen += p.numel()
         return frozen
 
-    def build_inputs(self, prompt: Prompt, response_ids: Sequence[int] = ()) -> BatchFeature:
-        """A prompt without an image (text-only prior data such as OpenO1-SFT) gets the same layout minus
-        the image block."""
+    def _chat_text(self, prompt: Prompt) -> str:
         image = [{"type": "image"}] if prompt.image is not None else []
         messages = [{"role": "system", "content": prompt.system},
                     {"role": "user", "content": image + [{"type": "text", "text": prompt.user}]}]
-        text = self.processor.apply_chat_template(messages, add_generation_prompt=True, tokenize=False)
+        return self.processor.apply_chat_template(messages, add_generation_prompt=True, tokenize=False)
+
+    def build_inputs(self, prompt: Prompt, response_ids: Sequence[int] = ()) -> BatchFeature:
+        """A prompt without an image (text-only prior data such as OpenO1-SFT) gets the same layout minus
+        the image block."""
         images = {"images": [prompt.image]} if prompt.image is not None else {}
-        inputs = self.processor(text=[text], return_tensors="pt", **images)
+        inputs = self.processor(text=[self._chat_text(prompt)], return_tensors="pt", **images)
         if len(response_ids):
             response = torch.as_tensor(list(response_ids), dtype=inputs["input_ids"].dtype)[None]
             inputs["input_ids"] = torch.cat([inputs["input_ids"], response], dim=1)
@@ -123,6 +125,22 @@ class HFPolicy(Policy):
             if "mm_token_type_ids" in inputs:  # text positions, needed for the 3-D rotary positions
                 inputs["mm_token_type_ids"] = torch.cat(
                     [inputs["mm_token_type_ids"], torch.zeros_like(response)], dim=1)
+        return inputs.to(self.device)
+
+    def build_batch_inputs(self, prompts: Sequence[Prompt]) -> BatchFeature:
+        """Several prompts left-padded into one batch, so generation appends every row at the same column.
+        Either every prompt has an image or none has (the processor takes one list of images)."""
+        with_image = {p.image is not None for p in prompts}
+        if len(with_image) != 1:
+            raise ValueError("a batch mixes prompts with and without an image")
+        images = {"images": [p.image for p in prompts]} if with_image == {True} else {}
+        tokenizer = self.tokenizer
+        side, tokenizer.padding_side = tokenizer.padding_side, "left"
+        try:
+            inputs = self.processor(text=[self._chat_text(p) for p in prompts], padding=True, return_tensors="pt",
+                                    **images)
+        finally:
+            tokenizer.padding_side = side
         return inputs.to(self.device)
 
     def _generation_config(self, options: SamplingOptions) -> GenerationConfig:
@@ -136,22 +154,33 @@ class HFPolicy(Policy):
             no_repeat_ngram_size=0, eos_token_id=self.eos_ids, pad_token_id=self.tokenizer.pad_token_id,
             return_dict_in_generate=True, output_scores=True, **warpers)
 
-    @torch.no_grad()
     def generate(self, prompt: Prompt, options: SamplingOptions | None = None) -> Generation:
+        return self.generate_batch([prompt], options)[0]
+
+    @torch.no_grad()
+    def generate_batch(self, prompts: Sequence[Prompt], options: SamplingOptions | None = None) -> list[Generation]:
+        """One response per prompt, all rows generated together (one forward per token for the batch);
+        each row's tokens end at its own end-of-turn token, and its log-probs are those it was drawn with."""
         options = options or SamplingOptions()
-        inputs = self.build_inputs(prompt)
+        inputs = self.build_batch_inputs(prompts)
         n_prompt = inputs["input_ids"].shape[1]
         if options.seed is not None:
             torch.manual_seed(options.seed)
         start = time.perf_counter()
         out = self.model.generate(**inputs, generation_config=self._generation_config(options))
         seconds = time.perf_counter() - start
-        ids = out.sequences[0, n_prompt:]
         # `scores` are the logits after the warpers, i.e. the distribution each token was drawn from.
-        scores = torch.stack(out.scores, dim=1)[0]
-        logprobs = scores.float().log_softmax(-1).gather(-1, ids[:, None])[:, 0]
-        return Generation(text=self.decode(ids.tolist()), token_ids=ids.tolist(), logprobs=logprobs.tolist(),
-                          prompt_tokens=n_prompt, seconds=seconds)
+        logprobs = torch.stack(out.scores, dim=1).float().log_softmax(-1)
+        generations = []
+        for row in range(len(prompts)):
+            ids = out.sequences[row, n_prompt:].tolist()
+            ends = [i for i, t in enumerate(ids) if t in self.eos_ids]
+            ids = ids[:ends[0] + 1] if ends else ids   # after its end-of-turn token a row is only padding
+            steps = torch.arange(len(ids), device=logprobs.device)
+            row_logprobs = logprobs[row, steps, torch.as_tensor(ids, dtype=torch.long, device=logprobs.device)]
+            generations.append(Generation(text=self.decode(ids), token_ids=ids, logprobs=row_logprobs.tolist(),
+                                          prompt_tokens=int(inputs["attention_mask"][row].sum()), seconds=seconds))
+        return generations
 
     def decode(self, token_ids: Sequence[int]) -> str:
         """Response text as the parser expects it: every special token kept (the ERA tags are special

@@ -44,7 +44,7 @@ class Generation:
     token_ids: list[int]     # every sampled token, the end-of-turn token included when generation stopped on it
     logprobs: list[float]    # log-prob of each token under the distribution it was sampled from
     prompt_tokens: int       # length of the model input, image tokens included
-    seconds: float = 0.0     # wall time of generation alone (no preprocessing)
+    seconds: float = 0.0     # wall time of the generate call alone (no preprocessing); a batch's for batched rows
 
     @property
     def tokens_per_second(self) -> float:

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig, load_processor
-from agent_node.policy import SamplingOptions
+from agent_node.policy import Prompt, SamplingOptions
 from agent_node.tiny_model import MAX_INTEGER_TOKEN, init_tiny_model
 from era_ros.agent_framework.response import SPECIAL_TOKENS, format_response, format_skill_action, format_vector_action, parse_response
 
@@ -100,3 +100,29 @@ def test_chat_layout_is_qwens(tiny_policy):
     assert tiny_policy.processor.apply_chat_template(messages, add_generation_prompt=True, tokenize=False) == (
         "<|im_start|>system\nS<|im_end|>\n<|im_start|>user\n<|vision_start|><|image_pad|><|vision_end|>U"
         "<|im_end|>\n<|im_start|>assistant\n")
+
+
+@pytest.mark.parametrize("options", [SamplingOptions(max_new_tokens=12),
+                                     SamplingOptions(max_new_tokens=12, temperature=1.0, seed=5)],
+                         ids=["greedy", "sampled"])
+def test_batched_generation_rows_rescore_like_single_prompts(tiny_policy, options):
+    """Rows of different prompt lengths share one generate call (left padding); re-scoring each row's
+    tokens on its own, unpadded prompt gives the rollout log-probs back, so PPO ratios start at 1."""
+    import random
+
+    from agent_node.tiny_model import sample_dialogue
+
+    rng = random.Random(11)
+    prompts = []
+    for i, level in enumerate(("low", "high", "low")):
+        system, user, _ = sample_dialogue(rng, level)
+        prompts.append(Prompt(system, user, np.random.default_rng(i).integers(0, 256, (112, 112, 3), np.uint8)))
+    gens = tiny_policy.generate_batch(prompts, options)
+    assert len({g.prompt_tokens for g in gens}) > 1          # the rows really were padded
+    for prompt, gen in zip(prompts, gens):
+        assert gen.token_ids and len(gen.logprobs) == len(gen.token_ids)
+        with torch.no_grad():
+            rescored = tiny_policy.response_logprobs(prompt, gen.token_ids, options.temperature, options.top_p)
+        np.testing.assert_allclose(rescored.numpy(), gen.logprobs, atol=1e-4)
+    if options.greedy:   # greedy rows are what each prompt gives alone
+        assert [g.token_ids for g in gens] == [tiny_policy.generate(p, options).token_ids for p in prompts]
