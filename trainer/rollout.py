@@ -1,0 +1,233 @@
+"""PPO rollouts over the ROS graph: the trainer plays the agent's part in N environment namespaces.
+
+Each namespace has its own sim (or robot) node and reward node, in their own processes, possibly on other
+hosts with the same ROS_DOMAIN_ID: DDS is the rollout transport. The trainer holds the policy itself,
+because PPO needs the exact tokens it sampled and their log-probs. Every environment whose observation is
+waiting gets its turn in one batched generate call, so one forward per token serves all of them. The
+prompts come from era_ros.agent_framework.turn_prompt, the builder the agent node uses, so a deployed
+agent sees exactly what it was trained on.
+
+Per turn a TurnRecord keeps the model input (the prompt), the sampled token ids and their log-probs
+(never re-tokenized from text), the reward components from the reward node, and done / truncated.
+"""
+from __future__ import annotations
+
+import contextlib
+import queue
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from era_msgs.msg import Observation as ObservationMsg
+from era_msgs.msg import Reward as RewardMsg
+from era_msgs.msg import TaskInfo as TaskInfoMsg
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import UInt32
+
+from agent_node.policy import Generation, Prompt, SamplingOptions
+from era_ros.agent_framework.context import ContextConfig
+from era_ros.agent_framework.response import parse_response, to_agent_action
+from era_ros.agent_framework.turn_prompt import TurnPrompts
+from era_ros.contract import convert, topics
+from era_ros.contract.messages import Observation, TaskInfo
+from era_ros.graph.episode_client import EpisodeClient, EpisodeError
+from era_ros.graph.runner import running_graph
+
+
+@dataclass
+class TurnRecord:
+    prompt: Prompt
+    token_ids: list[int]
+    logprobs: list[float]
+    text: str
+    parse_ok: bool
+    reward: float = 0.0
+    reward_terms: tuple[float, float, float] = (0.0, 0.0, 0.0)   # (success, subgoal, behavior)
+
+
+@dataclass
+class EpisodeRecord:
+    namespace: str
+    episode_id: str
+    subset: str
+    index: int
+    split: str
+    seed: int
+    success: bool = False
+    truncated: bool = False         # ended at the step limit without success (not a terminal state)
+    turns: list[TurnRecord] = field(default_factory=list)
+    final_prompt: Prompt | None = None   # x_{T+1}, for bootstrapping a truncated episode
+    wall_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    subset: str
+    index: int
+    split: str = "train"
+    seed: int = 0
+
+
+def _join(namespace: str, name: str) -> str:
+    return f"{namespace.rstrip('/')}/{name}"
+
+
+class RolloutEnv:
+    """The trainer's seat in one namespace: it reads observations, task info and rewards, publishes the
+    actions, and resets through the namespace's EpisodeClient (which carries the reset handshake)."""
+
+    def __init__(self, node: Node, namespace: str, context: ContextConfig | None = None):
+        self.namespace = namespace
+        self.client: EpisodeClient | None = None   # set once the namespace's graph is up (environments())
+        self.observations: queue.Queue = queue.Queue()
+        self.rewards: queue.Queue = queue.Queue()
+        self.tasks: dict[str, TaskInfo] = {}
+        ns = namespace
+        node.create_subscription(ObservationMsg, _join(ns, topics.OBSERVATION), self.observations.put,
+                                 topics.QOS[topics.OBSERVATION])
+        node.create_subscription(RewardMsg, _join(ns, topics.REWARD), self.rewards.put, topics.QOS[topics.REWARD])
+        node.create_subscription(TaskInfoMsg, _join(ns, topics.TASK_INFO), self._on_task, topics.QOS[topics.TASK_INFO])
+        self.actions = node.create_publisher(topics.message_types()[topics.ACTION], _join(ns, topics.ACTION),
+                                             topics.QOS[topics.ACTION])
+        self.training_step = node.create_publisher(UInt32, _join(ns, topics.TRAINING_STEP), topics.LATCHED_QOS)
+        self.node = node
+        self.prompts = TurnPrompts(context)
+        self.episode: EpisodeRecord | None = None
+        self.current: Observation | None = None
+        self.started = self.progress = 0.0     # episode start and last observation (monotonic seconds)
+
+    def _on_task(self, msg: TaskInfoMsg) -> None:
+        self.tasks[msg.episode_id] = convert.msg_to_task_info(msg)
+
+    def begin(self, spec: EpisodeSpec, timeout: float) -> None:
+        for q in (self.observations, self.rewards):
+            while not q.empty():
+                q.get_nowait()
+        self.started = self.progress = time.monotonic()
+        first = convert.msg_to_observation(self.client.reset(spec.subset, spec.index, spec.split, spec.seed))
+        deadline = time.monotonic() + timeout
+        while first.episode_id not in self.tasks:   # latched, but it may trail the reset's answer
+            if time.monotonic() > deadline:
+                raise EpisodeError(f"{self.namespace}: no task_info for episode {first.episode_id}")
+            time.sleep(0.002)
+        self.prompts.start(self.tasks.pop(first.episode_id))
+        self.episode = EpisodeRecord(self.namespace, first.episode_id, spec.subset, spec.index, spec.split, spec.seed)
+        self.current = first
+
+    def prompt(self) -> Prompt:
+        obs = self.current
+        return Prompt(self.prompts.system, self.prompts.user_prompt(obs), obs.image)
+
+    def act(self, prompt: Prompt, generation: Generation) -> None:
+        obs, task = self.current, self.prompts.task
+        parsed = parse_response(generation.text, obs.level, task.skills)
+        self.prompts.record(obs.step, parsed)
+        action = to_agent_action(parsed, obs.episode_id, obs.step, generation.text)
+        self.episode.turns.append(TurnRecord(prompt, generation.token_ids, generation.logprobs, generation.text,
+                                             parsed.ok))
+        self.current = None
+        self.actions.publish(convert.action_to_msg(action, self.node.get_clock().now().to_msg()))
+
+    def wait_observation(self, timeout: float) -> bool:
+        """The next observation of this episode, if it has come (False: not yet). Raises after ``timeout``
+        seconds without progress."""
+        expected = len(self.episode.turns)
+        try:
+            while True:
+                obs = convert.msg_to_observation(self.observations.get_nowait())
+                if obs.episode_id == self.episode.episode_id and obs.step == expected:
+                    self.current, self.progress = obs, time.monotonic()
+                    return True
+        except queue.Empty:
+            pass
+        if time.monotonic() - self.progress > timeout:
+            raise EpisodeError(f"{self.namespace}: no observation {expected} of episode {self.episode.episode_id} "
+                               f"after {timeout:.0f} s (is the sim node running?)")
+        return False
+
+    def finish(self, timeout: float) -> EpisodeRecord:
+        """Collect the episode's rewards (one per turn) and close it."""
+        ep, last = self.episode, self.current
+        ep.success = bool(last.success)
+        ep.truncated = not last.success and len(ep.turns) >= self.prompts.task.max_steps
+        if ep.truncated:
+            ep.final_prompt = Prompt(self.prompts.system, self.prompts.user_prompt(last), last.image)
+        got: dict[int, RewardMsg] = {}
+        deadline = time.monotonic() + timeout
+        while len(got) < len(ep.turns):
+            try:
+                msg = self.rewards.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                raise EpisodeError(f"{self.namespace}: {len(got)} of {len(ep.turns)} rewards of episode "
+                                   f"{ep.episode_id} after {timeout:.0f} s (is the reward node running?)") from None
+            if msg.episode_id == ep.episode_id:
+                got[msg.step] = msg
+        for step, turn in enumerate(ep.turns):
+            r = got[step]
+            turn.reward, turn.reward_terms = r.total, (r.success, r.subgoal, r.behavior)
+        ep.wall_s = time.monotonic() - self.started
+        self.episode, self.current = None, None
+        return ep
+
+    def publish_training_step(self, step: int) -> None:
+        self.training_step.publish(UInt32(data=step))
+
+
+def collect(policy, envs: Sequence[RolloutEnv], specs: Sequence[EpisodeSpec], sampling: SamplingOptions,
+            turn_timeout: float = 120.0, on_episode=None) -> list[EpisodeRecord]:
+    """Play every episode of ``specs``, spread over the environments; all environments whose turn is due
+    are generated together. Returns the finished episodes in the order they ended."""
+    todo, done = list(specs), []
+    for env in envs:
+        if todo:
+            env.begin(todo.pop(0), turn_timeout)
+    while any(env.episode for env in envs):
+        waiting = [env for env in envs if env.episode and env.current is not None and not env.current.done]
+        if waiting:
+            prompts = [env.prompt() for env in waiting]
+            for env, prompt, generation in zip(waiting, prompts, policy.generate_batch(prompts, sampling)):
+                env.act(prompt, generation)
+        for env in envs:
+            if env.episode is None or (env.current is None and not env.wait_observation(turn_timeout)):
+                continue
+            if env.current.done:
+                record = env.finish(turn_timeout)
+                done.append(record)
+                if on_episode:
+                    on_episode(record)
+                if todo:
+                    env.begin(todo.pop(0), turn_timeout)
+        if not waiting:
+            time.sleep(0.001)
+    return done
+
+
+@contextlib.contextmanager
+def environments(nodes: list[dict], namespaces: Sequence[str], context: ContextConfig | None = None,
+                 workdir=None, env: dict | None = None):
+    """Start ``nodes`` (a sim and a reward node, say) in each namespace, each namespace through its own
+    `era launch`, with the trainer's seats already on the topics, so each graph's readiness check sees the
+    trainer as its actor. Yields the RolloutEnvs; stops every graph on exit."""
+    own_rclpy = not rclpy.ok()
+    if own_rclpy:
+        rclpy.init()
+    node = rclpy.create_node("ppo_trainer")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    envs = [RolloutEnv(node, ns, context) for ns in namespaces]
+    try:
+        with contextlib.ExitStack() as graphs:
+            for rollout_env in envs:
+                rollout_env.client = graphs.enter_context(running_graph(
+                    nodes, rollout_env.namespace, workdir=workdir, env=env))
+            yield envs
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        if own_rclpy:
+            rclpy.try_shutdown()
