@@ -193,10 +193,17 @@ class HFPolicy(Policy):
     def response_logprobs(self, prompt: Prompt, token_ids: Sequence[int], temperature: float = 1.0,
                           top_p: float = 1.0) -> torch.Tensor:
         """Re-score a response in one forward pass (with gradients unless the caller disables them)."""
+        return self.score_response(prompt, token_ids, temperature, top_p)[0]
+
+    def score_response(self, prompt: Prompt, token_ids: Sequence[int], temperature: float = 1.0,
+                       top_p: float = 1.0) -> tuple[torch.Tensor, torch.Tensor]:
+        """Log-probs of the response tokens under the sampling distribution, and the logits they come
+        from divided by the temperature (what PPO's entropy bonus reads), from one forward pass."""
         inputs = self.build_inputs(prompt, token_ids)
         logits = self.model(**inputs).logits[0, -len(token_ids) - 1:-1]
         ids = torch.as_tensor(list(token_ids), device=logits.device)
-        return sampling_logprobs(logits, ids, temperature, top_p)
+        scaled = logits.float() / temperature if temperature > 0 else logits.float()
+        return sampling_logprobs(logits, ids, temperature, top_p), scaled
 
     def save_pretrained(self, out_dir: str | Path) -> None:
         """Write a folder that HFPolicy loads back (weights, tokenizer with any added tags, processor)."""

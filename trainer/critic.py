@@ -46,6 +46,13 @@ class Critic(torch.nn.Module):
     def value(self, prompt) -> torch.Tensor:
         return self(self.build_inputs(prompt))[0]
 
+    def token_values(self, prompt, token_ids) -> torch.Tensor:
+        """The value before each response token (for the token- and bi-level estimators): the head on the
+        positions from the last prompt token to the one before the last response token. The first is V(x_t)."""
+        inputs = self.backbone.build_inputs(prompt, token_ids)
+        hidden = self.backbone.model.model(**inputs).last_hidden_state[0, -len(token_ids) - 1:-1]
+        return self.head(hidden).squeeze(-1).float()
+
     def save_pretrained(self, out_dir: str | Path) -> None:
         self.backbone.save_pretrained(out_dir)
         save_file({k: v.contiguous() for k, v in self.head.state_dict().items()}, str(Path(out_dir) / HEAD_FILE))

@@ -29,6 +29,7 @@ def register(subparsers) -> None:
     sub = p.add_subparsers(dest="train_command", metavar="STAGE", required=True)
     add_epl_parser(sub)
     add_reading_parser(sub)
+    add_ppo_parser(sub)
 
 
 def add_epl_parser(subparsers) -> argparse.ArgumentParser:
@@ -63,6 +64,35 @@ def add_reading_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+def add_ppo_parser(subparsers) -> argparse.ArgumentParser:
+    from trainer.ppo import PPOConfig, PRESETS
+
+    p = add_report_command(subparsers, "ppo", _ppo, "online RL: turn-level PPO over the ROS graph (trainer.ppo)",
+                           "Starts --envs namespaces (sim + reward node each), plays their episodes with the "
+                           "policy in this process, and updates actor and critic from the EPL checkpoint "
+                           "--model. A --preset sets the fields left at their defaults.",
+                           "iterations[] rows of OUT/metrics.csv.", argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--preset", choices=sorted(PRESETS), help="learning rates and schedule of a model family")
+    _config_flags(p, PPOConfig)
+    return p
+
+
+def _ppo(args) -> int:
+    from transformers.utils.logging import disable_progress_bar
+
+    from trainer.ppo import PPOConfig, PRESETS, train
+
+    disable_progress_bar()
+    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(PPOConfig)}
+    for key, value in PRESETS.get(args.preset, {}).items():
+        if values[key] == getattr(PPOConfig, key):
+            values[key] = value
+    rows = train(PPOConfig(**values))
+    if args.json:
+        print(json.dumps({"iterations": rows}))
+    return 0
+
+
 def _config_flags(p: argparse.ArgumentParser, config, skip: tuple[str, ...] = ()) -> None:
     for f in dataclasses.fields(config):
         if f.name in skip:
@@ -72,7 +102,7 @@ def _config_flags(p: argparse.ArgumentParser, config, skip: tuple[str, ...] = ()
         if isinstance(f.default, bool):
             kwargs["action"] = argparse.BooleanOptionalAction
         elif isinstance(f.default, tuple):
-            kwargs["type"] = _int_tuple
+            kwargs["type"] = _comma_tuple(type(f.default[0]) if f.default else int)
         else:
             kwargs["type"] = type(f.default)
         if f.name in ("model", "out"):
@@ -80,8 +110,13 @@ def _config_flags(p: argparse.ArgumentParser, config, skip: tuple[str, ...] = ()
         p.add_argument(flag, **kwargs)
 
 
-def _int_tuple(text: str) -> tuple[int, ...]:
-    return tuple(int(x) for x in text.split(",") if x.strip())
+def _comma_tuple(item_type):
+    """A flag whose value is a comma-separated list ("base,complex", "2,1")."""
+    def parse(text: str) -> tuple:
+        return tuple(item_type(x.strip()) for x in text.split(",") if x.strip())
+
+    parse.__name__ = f"comma-separated {item_type.__name__}s"
+    return parse
 
 
 def load_samples(path: str) -> dict:

@@ -54,3 +54,13 @@ def test_untrained_head_says_zero_and_a_fit_moves_it(folder, tmp_path):
     again = Critic(tmp_path / "critic")
     with torch.no_grad():
         assert [again.value(p).item() for p in batch] == [critic.value(p).item() for p in batch]
+
+
+def test_the_first_token_value_is_the_state_value(folder):
+    critic = Critic(folder)
+    torch.nn.init.normal_(critic.head.weight, std=0.1)
+    prompt = prompts(1)[0]
+    with torch.no_grad():
+        values = critic.token_values(prompt, [5, 6, 7])
+        assert values.shape == (3,)
+        assert values[0].item() == pytest.approx(critic.value(prompt).item(), abs=1e-5)

@@ -1,0 +1,255 @@
+"""ERA's second stage: turn-level PPO that drives episodes over the ROS graph (seed, "Turn-level Policy
+Optimization" and appendix "Reinforcement Learning").
+
+One iteration: roll out a batch of episodes in the environment namespaces (trainer.rollout), score every
+turn's state with the critic, compute advantages (turn-level GAE by default, trainer.advantages), then
+one epoch of PPO over shuffled mini-batches of turns: the clipped policy loss with an entropy bonus for
+the actor, the clipped value loss for the critic, separate AdamW optimizers and learning rates, gradient
+clipping. Before the first update the critic is warmed up on the initial rollout with the actor fixed.
+After every update the trainer publishes `training_step`, so the reward node's shaping limit applies.
+
+Both actor and critic start from the EPL checkpoint. The defaults are the paper's for a real
+Qwen2.5-VL; `PRESETS["embedded"]` holds the learning rates for the tiny default model.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import random
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+from agent_node.policy import SamplingOptions
+from trainer.advantages import (BI, ESTIMATORS, TOKEN, TURN, bi_level_gae, final_value, token_level_gae,
+                                turn_advantages_per_token, turn_level_gae)
+from trainer.critic import Critic
+from trainer.ppo_loss import entropy, kl_to_reference, policy_loss, value_loss
+from trainer.rollout import EpisodeRecord, EpisodeSpec, collect, environments
+
+REWARDS = {"outcome": (False, False), "subgoal": (True, False), "behavior": (False, True), "all": (True, True)}
+
+
+@dataclass
+class PPOConfig:
+    model: str = field(default="", metadata={"help": "EPL checkpoint folder; actor and critic both start from it"})
+    out: str = field(default="", metadata={"help": "run folder: checkpoints, metrics.csv, plots, rollout bags"})
+    suite: str = field(default="low", metadata={"help": "task level: low (EB-Manipulation) or high (EB-ALFRED)"})
+    subsets: tuple[str, ...] = field(default=("base",), metadata={"help": "subsets the training episodes come from"})
+    envs: int = field(default=2, metadata={"help": "environment namespaces (sim + reward node each)"})
+    episodes_per_iteration: int = field(default=0, metadata={
+        "help": "rollout batch in episodes; 0 = one per environment (the paper: rollout batch = environments)"})
+    iterations: int = field(default=50, metadata={"help": "PPO iterations (the paper: 15 high level, 50 low level)"})
+    first_index: int = field(default=0, metadata={"help": "index of the first training episode of each subset"})
+    image_size: int = field(default=112, metadata={"help": "camera image side (match the model's training)"})
+    gamma: float = field(default=0.99, metadata={"help": "discount gamma"})
+    lam: float = field(default=0.99, metadata={"help": "GAE lambda"})
+    gae: str = field(default=TURN, metadata={"help": f"advantage estimator: {', '.join(ESTIMATORS)} (ablation)"})
+    bootstrap_truncated: bool = field(default=False, metadata={
+        "help": "bootstrap an episode cut off at the step limit from V(x_{T+1}); off = the paper's V = 0"})
+    clip: float = field(default=0.2, metadata={"help": "PPO ratio clip epsilon"})
+    value_clip: float = field(default=0.5, metadata={"help": "value-loss clip range around V_old"})
+    update_epochs: int = field(default=1, metadata={"help": "passes over each rollout batch"})
+    minibatch_turns: int = field(default=16, metadata={"help": "turn-level experiences per PPO mini-batch"})
+    token_mean: bool = field(default=False, metadata={
+        "help": "average the policy loss over all tokens of the mini-batch instead of per response, then per turn"})
+    entropy_coef: float = field(default=0.001, metadata={"help": "entropy bonus of the actor loss"})
+    kl_coef: float = field(default=0.0, metadata={"help": "KL penalty to the EPL reference policy (0 = off, the paper)"})
+    max_grad_norm: float = field(default=1.0, metadata={"help": "gradient-norm clip, actor and critic"})
+    actor_lr: float = field(default=6e-7, metadata={"help": "actor AdamW learning rate (paper: 6e-7 low, 1e-6 high)"})
+    critic_lr: float = field(default=1e-5, metadata={"help": "critic AdamW learning rate (paper: 1e-5)"})
+    freeze_vision: bool = field(default=False, metadata={
+        "help": "freeze the vision towers (paper: frozen at the high level, trained at the low level)"})
+    critic_warmup: int = field(default=3, metadata={
+        "help": "critic-only passes over the initial rollout before the actor moves (paper: 3)"})
+    temperature: float = field(default=1.0, metadata={"help": "rollout sampling temperature (evaluation is greedy)"})
+    top_p: float = field(default=1.0, metadata={"help": "rollout nucleus mass"})
+    max_new_tokens: int = field(default=512, metadata={"help": "response length limit per turn"})
+    reward: str = field(default="all", metadata={
+        "help": f"reward components (ablation): {', '.join(REWARDS)} (outcome = success only)"})
+    seed: int = field(default=0, metadata={"help": "seed of sampling, mini-batch order and episode order"})
+    turn_timeout_s: float = field(default=120.0, metadata={"help": "seconds a turn may take before the episode fails"})
+    save_interval: int = field(default=1, metadata={"help": "save a checkpoint every N iterations (0: only at the end)"})
+
+
+PRESETS = {
+    # The paper's learning rates suit a pretrained 3B model; the randomly initialised tiny model needs
+    # far larger steps to move at all within a CPU budget.
+    "qwen-low": {"actor_lr": 6e-7, "critic_lr": 1e-5, "freeze_vision": False, "iterations": 50},
+    "qwen-high": {"actor_lr": 1e-6, "critic_lr": 1e-5, "freeze_vision": True, "iterations": 15},
+    "embedded": {"actor_lr": 1e-4, "critic_lr": 1e-3, "freeze_vision": False},
+}
+
+
+@dataclass
+class Experience:
+    """One turn ready for the update: what the rollout recorded plus the critic's view of it."""
+
+    prompt: object
+    token_ids: list[int]
+    old_logprobs: torch.Tensor
+    advantages: torch.Tensor       # per response token (A_t repeated for turn-level GAE)
+    old_values: torch.Tensor       # V(x_t) (turn-level) or the value before each token
+    returns: torch.Tensor          # regression targets: advantages + old values
+
+
+def sim_nodes(cfg: PPOConfig) -> list[dict]:
+    use_subgoal, use_behavior = REWARDS[cfg.reward]
+    return [{"name": "sim_node", "executable": "era-sim-node",
+             "parameters": {"suite": cfg.suite, "image_size": cfg.image_size}},
+            {"name": "reward_node", "executable": "era-reward-node",
+             "parameters": {"use_subgoal": use_subgoal, "use_behavior": use_behavior}}]
+
+
+def episode_specs(cfg: PPOConfig, iteration: int) -> list[EpisodeSpec]:
+    """Fresh training episodes every iteration, subsets in turn: iteration k takes the k-th block."""
+    n = cfg.episodes_per_iteration or cfg.envs
+    start = cfg.first_index + iteration * n
+    return [EpisodeSpec(cfg.subsets[(start + i) % len(cfg.subsets)], start + i, "train", 0) for i in range(n)]
+
+
+@torch.no_grad()
+def experiences(episodes: Sequence[EpisodeRecord], critic: Critic, cfg: PPOConfig) -> list[Experience]:
+    """Values from the critic, advantages from the chosen estimator, per episode."""
+    out = []
+    for ep in episodes:
+        rewards = [t.reward for t in ep.turns]
+        next_value = critic.value(ep.final_prompt).item() if ep.truncated and cfg.bootstrap_truncated else 0.0
+        last = final_value(ep.truncated, next_value, cfg.bootstrap_truncated)
+        if cfg.gae == TURN:
+            values = [critic.value(t.prompt).item() for t in ep.turns]
+            adv = turn_level_gae(rewards, values, cfg.gamma, cfg.lam, last)
+            per_token = turn_advantages_per_token(adv, [len(t.token_ids) for t in ep.turns])
+            old_values = [[v] for v in values]
+        else:
+            old_values = [critic.token_values(t.prompt, t.token_ids).tolist() for t in ep.turns]
+            estimator = token_level_gae if cfg.gae == TOKEN else bi_level_gae
+            per_token = estimator(rewards, old_values, cfg.gamma, cfg.lam, last_value=last)
+        for turn, a, v in zip(ep.turns, per_token, old_values):
+            a, v = torch.tensor(a), torch.tensor(v)
+            ret = (a[:1] if cfg.gae == TURN else a) + v
+            out.append(Experience(turn.prompt, turn.token_ids, torch.tensor(turn.logprobs), a, v, ret))
+    return out
+
+
+def critic_values(critic: Critic, exp: Experience, gae: str) -> torch.Tensor:
+    return critic.value(exp.prompt)[None] if gae == TURN else critic.token_values(exp.prompt, exp.token_ids)
+
+
+def update_critic(critic: Critic, optimizer, batch: Sequence[Experience], cfg: PPOConfig) -> float:
+    values = torch.cat([critic_values(critic, e, cfg.gae) for e in batch])
+    old = torch.cat([e.old_values for e in batch])
+    loss = value_loss(values, old, torch.cat([e.returns for e in batch]) - old, cfg.value_clip)
+    optimizer.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_([p for p in critic.parameters() if p.requires_grad], cfg.max_grad_norm)
+    optimizer.step()
+    return loss.item()
+
+
+def update_actor(actor: HFPolicy, reference: HFPolicy | None, optimizer, batch: Sequence[Experience],
+                 cfg: PPOConfig) -> dict[str, float]:
+    scored = [actor.score_response(e.prompt, e.token_ids, cfg.temperature, cfg.top_p) for e in batch]
+    new_logprobs = [s[0] for s in scored]
+    pg_loss, stats = policy_loss(new_logprobs, [e.old_logprobs for e in batch], [e.advantages for e in batch],
+                                 cfg.clip, cfg.token_mean)
+    ent = entropy([s[1] for s in scored], cfg.token_mean)
+    loss = pg_loss - cfg.entropy_coef * ent
+    if reference is not None:
+        with torch.no_grad():
+            ref = [reference.response_logprobs(e.prompt, e.token_ids, cfg.temperature, cfg.top_p) for e in batch]
+        loss = loss + cfg.kl_coef * kl_to_reference(new_logprobs, ref, cfg.token_mean)
+    optimizer.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_([p for p in actor.model.parameters() if p.requires_grad], cfg.max_grad_norm)
+    optimizer.step()
+    return {"policy_loss": pg_loss.item(), "entropy": ent.item(), "clip_fraction": stats.clip_fraction,
+            "approx_kl": stats.approx_kl}
+
+
+def minibatches(items: Sequence[Experience], size: int, rng: random.Random) -> list[list[Experience]]:
+    order = list(range(len(items)))
+    rng.shuffle(order)
+    return [[items[i] for i in order[k:k + size]] for k in range(0, len(order), size)]
+
+
+def iteration_metrics(iteration: int, episodes: Sequence[EpisodeRecord], losses: list[dict], rollout_s: float,
+                      update_s: float) -> dict:
+    turns = [t for ep in episodes for t in ep.turns]
+    returns = [sum(t.reward for t in ep.turns) for ep in episodes]
+    mean = lambda xs: float(np.mean(xs)) if len(xs) else math.nan  # noqa: E731
+    row = {"iteration": iteration, "episodes": len(episodes), "success": mean([ep.success for ep in episodes]),
+           "mean_return": mean(returns),
+           "r_success": mean([sum(t.reward_terms[0] for t in ep.turns) for ep in episodes]),
+           "r_subgoal": mean([sum(t.reward_terms[1] for t in ep.turns) for ep in episodes]),
+           "r_behavior": mean([sum(t.reward_terms[2] for t in ep.turns) for ep in episodes]),
+           "turns": len(turns), "tokens_per_turn": mean([len(t.token_ids) for t in turns]),
+           "parse_ok": mean([t.parse_ok for t in turns]),
+           "turns_per_s": len(turns) / rollout_s if rollout_s > 0 else math.nan,
+           "rollout_s": round(rollout_s, 3), "update_s": round(update_s, 3)}
+    for key in ("policy_loss", "value_loss", "entropy", "clip_fraction", "approx_kl"):
+        row[key] = mean([m[key] for m in losses if key in m])
+    return row
+
+
+def write_metrics(path: Path, rows: Sequence[dict]) -> None:
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def train(cfg: PPOConfig, progress=print) -> list[dict]:
+    """Run cfg.iterations PPO iterations; returns the metrics rows (also in OUT/metrics.csv)."""
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "ppo_config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=2) + "\n")
+    torch.manual_seed(cfg.seed)
+    rng = random.Random(cfg.seed)
+    actor = HFPolicy(HFPolicyConfig(model=cfg.model, freeze_vision=cfg.freeze_vision))
+    critic = Critic(cfg.model, freeze_vision=cfg.freeze_vision)
+    reference = HFPolicy(HFPolicyConfig(model=cfg.model)) if cfg.kl_coef > 0 else None
+    actor_opt = torch.optim.AdamW([p for p in actor.model.parameters() if p.requires_grad], lr=cfg.actor_lr)
+    critic_opt = torch.optim.AdamW([p for p in critic.parameters() if p.requires_grad], lr=cfg.critic_lr)
+    sampling = SamplingOptions(max_new_tokens=cfg.max_new_tokens, temperature=cfg.temperature, top_p=cfg.top_p)
+    namespaces = [f"/ppo{i}" for i in range(cfg.envs)]
+    rows: list[dict] = []
+    with environments(sim_nodes(cfg), namespaces, workdir=out / "graphs") as envs:
+        for iteration in range(cfg.iterations):
+            start = time.monotonic()
+            actor.model.eval()
+            episodes = collect(actor, envs, episode_specs(cfg, iteration),
+                               dataclasses.replace(sampling, seed=cfg.seed * 100_003 + iteration), cfg.turn_timeout_s)
+            rollout_s = time.monotonic() - start
+            start = time.monotonic()
+            losses: list[dict] = []
+            if iteration == 0:   # critic warm-up on the initial rollout, the actor held fixed
+                for _ in range(cfg.critic_warmup):
+                    batch = experiences(episodes, critic, cfg)
+                    losses += [{"value_loss": update_critic(critic, critic_opt, mb, cfg)}
+                               for mb in minibatches(batch, cfg.minibatch_turns, rng)]
+            actor.model.train()
+            for _ in range(cfg.update_epochs):
+                batch = experiences(episodes, critic, cfg)
+                for mb in minibatches(batch, cfg.minibatch_turns, rng):
+                    metrics = update_actor(actor, reference, actor_opt, mb, cfg)
+                    metrics["value_loss"] = update_critic(critic, critic_opt, mb, cfg)
+                    losses.append(metrics)
+            for env in envs:
+                env.publish_training_step(iteration + 1)
+            rows.append(iteration_metrics(iteration, episodes, losses, rollout_s, time.monotonic() - start))
+            write_metrics(out / "metrics.csv", rows)
+            progress(f"[ppo] iteration {iteration + 1}/{cfg.iterations}: success {rows[-1]['success']:.2f}, "
+                     f"return {rows[-1]['mean_return']:+.2f}, {rows[-1]['turns']} turns "
+                     f"({rows[-1]['turns_per_s']:.1f}/s), update {rows[-1]['update_s']:.1f} s")
+            if cfg.save_interval and (iteration + 1) % cfg.save_interval == 0 or iteration + 1 == cfg.iterations:
+                actor.save_pretrained(out / "actor")
+                critic.save_pretrained(out / "critic")
+    return rows
