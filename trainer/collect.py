@@ -7,6 +7,7 @@ ids (era_ros.bags.reader groups by them). Prints expert success per subset.
 """
 from __future__ import annotations
 
+import contextlib
 import signal
 import subprocess
 import sys
@@ -33,27 +34,33 @@ def wait_for_recorder(client, timeout: float = 60.0) -> None:
             time.sleep(0.05)
 
 
+@contextlib.contextmanager
+def recording(out: Path, namespace: str, storage: str = "mcap"):
+    """`era record` of one namespace's turn topics in a process of its own, stopped with SIGINT on exit
+    (camera/image_raw and objects repeat what the observation carries: not recorded, half the bag size)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    recorder = subprocess.Popen([sys.executable, "-m", "era_ros.cli", "record", "-o", str(out), "--namespace",
+                                 namespace, "--storage", storage, "--topics", *RECORDED],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        yield
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        log, _ = recorder.communicate(timeout=60)
+    if recorder.returncode != 0:
+        raise RuntimeError(f"the recorder of {namespace} failed (exit {recorder.returncode}):\n{log}")
+
+
 def collect(suite: str, subsets: list[str], episodes: int, split: str, out: Path, image_size: int,
             namespace: str = "/collect", storage: str = "mcap", first_index: int = 0, progress=print) -> dict:
     nodes = [{"name": "sim_node", "executable": "era-expert-node",
               "parameters": {"suite": suite, "image_size": image_size}},
              {"name": "reward_node", "executable": "era-reward-node"}]
-    out.parent.mkdir(parents=True, exist_ok=True)
-    # camera/image_raw and objects repeat what the observation carries: not recorded, half the bag size
-    recorder = subprocess.Popen([sys.executable, "-m", "era_ros.cli", "record", "-o", str(out), "--namespace",
-                                 namespace, "--storage", storage, "--topics", *RECORDED],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        with running_graph(nodes, namespace) as client:
-            wait_for_recorder(client)
-            results = client.run_episodes(subsets, episodes, split, first_index, on_episode=lambda r: progress(
-                f"[collect] {suite}/{r.subset}/{split}/{r.index}: success={r.success} steps={r.steps}"))
-            time.sleep(1.0)  # the last rewards reach the recorder too
-    finally:
-        recorder.send_signal(signal.SIGINT)
-        log, _ = recorder.communicate(timeout=60)
-    if recorder.returncode != 0:
-        raise RuntimeError(f"the recorder failed (exit {recorder.returncode}):\n{log}")
+    with recording(out, namespace, storage), running_graph(nodes, namespace) as client:
+        wait_for_recorder(client)
+        results = client.run_episodes(subsets, episodes, split, first_index, on_episode=lambda r: progress(
+            f"[collect] {suite}/{r.subset}/{split}/{r.index}: success={r.success} steps={r.steps}"))
+        time.sleep(1.0)  # the last rewards reach the recorder too
     return {"bag": str(out), "suite": suite, "split": split, "subsets": subset_summary(results)}
 
 

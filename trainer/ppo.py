@@ -13,6 +13,7 @@ Qwen2.5-VL; `PRESETS["embedded"]` holds the learning rates for the tiny default 
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import json
@@ -28,8 +29,9 @@ import torch
 
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import SamplingOptions
-from trainer.advantages import (BI, ESTIMATORS, TOKEN, TURN, bi_level_gae, final_value, token_level_gae,
+from trainer.advantages import (ESTIMATORS, TOKEN, TURN, bi_level_gae, final_value, token_level_gae,
                                 turn_advantages_per_token, turn_level_gae)
+from trainer.collect import recording, wait_for_recorder
 from trainer.critic import Critic
 from trainer.ppo_loss import entropy, kl_to_reference, policy_loss, value_loss
 from trainer.rollout import EpisodeRecord, EpisodeSpec, collect, environments
@@ -77,6 +79,8 @@ class PPOConfig:
     seed: int = field(default=0, metadata={"help": "seed of sampling, mini-batch order and episode order"})
     turn_timeout_s: float = field(default=120.0, metadata={"help": "seconds a turn may take before the episode fails"})
     save_interval: int = field(default=1, metadata={"help": "save a checkpoint every N iterations (0: only at the end)"})
+    record: bool = field(default=True, metadata={
+        "help": "record every namespace's rollouts to a bag under OUT/rollouts (replayable, EPL-ready)"})
 
 
 PRESETS = {
@@ -221,7 +225,11 @@ def train(cfg: PPOConfig, progress=print) -> list[dict]:
     sampling = SamplingOptions(max_new_tokens=cfg.max_new_tokens, temperature=cfg.temperature, top_p=cfg.top_p)
     namespaces = [f"/ppo{i}" for i in range(cfg.envs)]
     rows: list[dict] = []
-    with environments(sim_nodes(cfg), namespaces, workdir=out / "graphs") as envs:
+    with environments(sim_nodes(cfg), namespaces, workdir=out / "graphs") as envs, contextlib.ExitStack() as bags:
+        if cfg.record:
+            for env in envs:
+                bags.enter_context(recording(out / "rollouts" / env.namespace.strip("/"), env.namespace))
+                wait_for_recorder(env.client)
         for iteration in range(cfg.iterations):
             start = time.monotonic()
             actor.model.eval()
@@ -252,4 +260,6 @@ def train(cfg: PPOConfig, progress=print) -> list[dict]:
             if cfg.save_interval and (iteration + 1) % cfg.save_interval == 0 or iteration + 1 == cfg.iterations:
                 actor.save_pretrained(out / "actor")
                 critic.save_pretrained(out / "critic")
+        if cfg.record:
+            time.sleep(1.0)  # the last rewards reach the recorders too
     return rows

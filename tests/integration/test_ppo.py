@@ -34,5 +34,11 @@ def test_two_iterations_through_the_graph(tmp_path):
         assert r["turns"] > 0 and r["rollout_s"] > 0 and r["value_loss"] == r["value_loss"]   # not NaN
         assert abs(r["approx_kl"]) < 1.0
     assert (out / "actor" / "model.safetensors").exists() and (out / "critic" / "value_head.safetensors").exists()
+    from era_ros.bags.reader import read_bag
+
+    recorded = [e for ns in ("ppo0", "ppo1") for e in read_bag(out / "rollouts" / ns)]
+    assert len(recorded) == 4 and all(e.complete for e in recorded)   # 2 iterations x 2 namespaces
+    assert sum(len(e.turns()) for e in recorded) == sum(r["turns"] for r in rows)
+    assert all(t.action is not None and t.reward is not None for e in recorded for t in e.turns())
     config = json.loads((out / "ppo_config.json").read_text())
     assert config["actor_lr"] == 1e-4 and config["envs"] == 2   # the embedded preset, the command's own flags
