@@ -19,6 +19,7 @@ import dataclasses
 import json
 import math
 import random
+import shutil
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -79,6 +80,8 @@ class PPOConfig:
     seed: int = field(default=0, metadata={"help": "seed of sampling, mini-batch order and episode order"})
     turn_timeout_s: float = field(default=120.0, metadata={"help": "seconds a turn may take before the episode fails"})
     save_interval: int = field(default=1, metadata={"help": "save a checkpoint every N iterations (0: only at the end)"})
+    resume: bool = field(default=False, metadata={
+        "help": "continue from OUT/checkpoint (actor, critic, optimizers, RNG, iteration) instead of starting anew"})
     record: bool = field(default=True, metadata={
         "help": "record every namespace's rollouts to a bag under OUT/rollouts (replayable, EPL-ready)"})
 
@@ -210,27 +213,56 @@ def write_metrics(path: Path, rows: Sequence[dict]) -> None:
         writer.writerows(rows)
 
 
+def save_checkpoint(out: Path, actor: HFPolicy, critic: Critic, actor_opt, critic_opt, rng: random.Random,
+                    iteration: int, rows: list[dict]) -> None:
+    """Everything the next iteration depends on, written beside and then swapped in, so a kill while
+    saving leaves the previous checkpoint whole."""
+    tmp, final = out / "checkpoint.tmp", out / "checkpoint"
+    shutil.rmtree(tmp, ignore_errors=True)
+    actor.save_pretrained(tmp / "actor")
+    critic.save_pretrained(tmp / "critic")
+    torch.save({"actor_optimizer": actor_opt.state_dict(), "critic_optimizer": critic_opt.state_dict(),
+                "python_rng": rng.getstate(), "torch_rng": torch.get_rng_state(), "next_iteration": iteration + 1,
+                "rows": rows}, tmp / "trainer_state.pt")
+    shutil.rmtree(final, ignore_errors=True)
+    tmp.rename(final)
+
+
 def train(cfg: PPOConfig, progress=print) -> list[dict]:
     """Run cfg.iterations PPO iterations; returns the metrics rows (also in OUT/metrics.csv)."""
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "ppo_config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=2) + "\n")
+    checkpoint = out / "checkpoint"
+    if cfg.resume and not (checkpoint / "trainer_state.pt").exists():
+        raise FileNotFoundError(f"--resume: no checkpoint in {checkpoint}")
+    start_from = checkpoint if cfg.resume else Path(cfg.model)
     torch.manual_seed(cfg.seed)
     rng = random.Random(cfg.seed)
-    actor = HFPolicy(HFPolicyConfig(model=cfg.model, freeze_vision=cfg.freeze_vision))
-    critic = Critic(cfg.model, freeze_vision=cfg.freeze_vision)
+    actor = HFPolicy(HFPolicyConfig(model=str(start_from / "actor" if cfg.resume else start_from),
+                                    freeze_vision=cfg.freeze_vision))
+    critic = Critic(start_from / "critic" if cfg.resume else start_from, freeze_vision=cfg.freeze_vision)
     reference = HFPolicy(HFPolicyConfig(model=cfg.model)) if cfg.kl_coef > 0 else None
     actor_opt = torch.optim.AdamW([p for p in actor.model.parameters() if p.requires_grad], lr=cfg.actor_lr)
     critic_opt = torch.optim.AdamW([p for p in critic.parameters() if p.requires_grad], lr=cfg.critic_lr)
+    rows: list[dict] = []
+    first_iteration = 0
+    if cfg.resume:
+        state = torch.load(checkpoint / "trainer_state.pt", weights_only=True)
+        actor_opt.load_state_dict(state["actor_optimizer"])
+        critic_opt.load_state_dict(state["critic_optimizer"])
+        rng.setstate(state["python_rng"])
+        torch.set_rng_state(state["torch_rng"])
+        first_iteration, rows = state["next_iteration"], state["rows"]
     sampling = SamplingOptions(max_new_tokens=cfg.max_new_tokens, temperature=cfg.temperature, top_p=cfg.top_p)
     namespaces = [f"/ppo{i}" for i in range(cfg.envs)]
-    rows: list[dict] = []
     with environments(sim_nodes(cfg), namespaces, workdir=out / "graphs") as envs, contextlib.ExitStack() as bags:
         if cfg.record:
             for env in envs:
-                bags.enter_context(recording(out / "rollouts" / env.namespace.strip("/"), env.namespace))
+                bag = out / "rollouts" / f"{env.namespace.strip('/')}_from{first_iteration}"
+                bags.enter_context(recording(bag, env.namespace))
                 wait_for_recorder(env.client)
-        for iteration in range(cfg.iterations):
+        for iteration in range(first_iteration, cfg.iterations):
             start = time.monotonic()
             actor.model.eval()
             episodes = collect(actor, envs, episode_specs(cfg, iteration),
@@ -258,8 +290,7 @@ def train(cfg: PPOConfig, progress=print) -> list[dict]:
                      f"return {rows[-1]['mean_return']:+.2f}, {rows[-1]['turns']} turns "
                      f"({rows[-1]['turns_per_s']:.1f}/s), update {rows[-1]['update_s']:.1f} s")
             if cfg.save_interval and (iteration + 1) % cfg.save_interval == 0 or iteration + 1 == cfg.iterations:
-                actor.save_pretrained(out / "actor")
-                critic.save_pretrained(out / "critic")
+                save_checkpoint(out, actor, critic, actor_opt, critic_opt, rng, iteration, rows)
         if cfg.record:
             time.sleep(1.0)  # the last rewards reach the recorders too
     return rows

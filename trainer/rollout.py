@@ -13,6 +13,7 @@ Per turn a TurnRecord keeps the model input (the prompt), the sampled token ids 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import queue
 import threading
 import time
@@ -23,6 +24,7 @@ from era_msgs.msg import Observation as ObservationMsg
 from era_msgs.msg import Reward as RewardMsg
 from era_msgs.msg import TaskInfo as TaskInfoMsg
 import rclpy
+import torch
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import UInt32
@@ -178,30 +180,33 @@ class RolloutEnv:
 
 def collect(policy, envs: Sequence[RolloutEnv], specs: Sequence[EpisodeSpec], sampling: SamplingOptions,
             turn_timeout: float = 120.0, on_episode=None) -> list[EpisodeRecord]:
-    """Play every episode of ``specs``, spread over the environments; all environments whose turn is due
-    are generated together. Returns the finished episodes in the order they ended."""
+    """Play every episode of ``specs``, spread over the environments in lock step: each round waits for
+    every running environment's observation, then generates all their turns in one batch. The batches
+    are then the same from run to run (same rows, same order), so with a sampling seed a rollout repeats
+    exactly, which exact resume needs. The seed seeds torch once, not once per batch."""
+    if sampling.seed is not None:
+        torch.manual_seed(sampling.seed)
+        sampling = dataclasses.replace(sampling, seed=None)
     todo, done = list(specs), []
     for env in envs:
         if todo:
             env.begin(todo.pop(0), turn_timeout)
     while any(env.episode for env in envs):
-        waiting = [env for env in envs if env.episode and env.current is not None and not env.current.done]
-        if waiting:
-            prompts = [env.prompt() for env in waiting]
-            for env, prompt, generation in zip(waiting, prompts, policy.generate_batch(prompts, sampling)):
-                env.act(prompt, generation)
         for env in envs:
-            if env.episode is None or (env.current is None and not env.wait_observation(turn_timeout)):
-                continue
-            if env.current.done:
+            while env.episode and env.current is None and not env.wait_observation(turn_timeout):
+                time.sleep(0.001)
+            if env.episode and env.current.done:
                 record = env.finish(turn_timeout)
                 done.append(record)
                 if on_episode:
                     on_episode(record)
                 if todo:
                     env.begin(todo.pop(0), turn_timeout)
-        if not waiting:
-            time.sleep(0.001)
+        waiting = [env for env in envs if env.episode and env.current is not None and not env.current.done]
+        if waiting:
+            prompts = [env.prompt() for env in waiting]
+            for env, prompt, generation in zip(waiting, prompts, policy.generate_batch(prompts, sampling)):
+                env.act(prompt, generation)
     return done
 
 
