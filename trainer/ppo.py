@@ -188,11 +188,11 @@ def minibatches(items: Sequence[Experience], size: int, rng: random.Random) -> l
 
 
 def iteration_metrics(iteration: int, episodes: Sequence[EpisodeRecord], losses: list[dict], rollout_s: float,
-                      update_s: float) -> dict:
+                      update_s: float, retries: int) -> dict:
     turns = [t for ep in episodes for t in ep.turns]
     returns = [sum(t.reward for t in ep.turns) for ep in episodes]
     mean = lambda xs: float(np.mean(xs)) if len(xs) else math.nan  # noqa: E731
-    row = {"iteration": iteration, "episodes": len(episodes), "success": mean([ep.success for ep in episodes]),
+    row = {"iteration": iteration, "episodes": len(episodes), "retries": retries, "success": mean([ep.success for ep in episodes]),
            "mean_return": mean(returns),
            "r_success": mean([sum(t.reward_terms[0] for t in ep.turns) for ep in episodes]),
            "r_subgoal": mean([sum(t.reward_terms[1] for t in ep.turns) for ep in episodes]),
@@ -265,6 +265,7 @@ def train(cfg: PPOConfig, progress=print) -> list[dict]:
         for iteration in range(first_iteration, cfg.iterations):
             start = time.monotonic()
             actor.model.eval()
+            retried = sum(env.retries for env in envs)
             episodes = collect(actor, envs, episode_specs(cfg, iteration),
                                dataclasses.replace(sampling, seed=cfg.seed * 100_003 + iteration), cfg.turn_timeout_s)
             rollout_s = time.monotonic() - start
@@ -284,7 +285,8 @@ def train(cfg: PPOConfig, progress=print) -> list[dict]:
                     losses.append(metrics)
             for env in envs:
                 env.publish_training_step(iteration + 1)
-            rows.append(iteration_metrics(iteration, episodes, losses, rollout_s, time.monotonic() - start))
+            rows.append(iteration_metrics(iteration, episodes, losses, rollout_s, time.monotonic() - start,
+                                          sum(env.retries for env in envs) - retried))
             write_metrics(out / "metrics.csv", rows)
             progress(f"[ppo] iteration {iteration + 1}/{cfg.iterations}: success {rows[-1]['success']:.2f}, "
                      f"return {rows[-1]['mean_return']:+.2f}, {rows[-1]['turns']} turns "

@@ -17,7 +17,7 @@ import dataclasses
 import queue
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from era_msgs.msg import Observation as ObservationMsg
@@ -36,7 +36,7 @@ from era_ros.agent_framework.turn_prompt import TurnPrompts
 from era_ros.contract import convert, topics
 from era_ros.contract.messages import Observation, TaskInfo
 from era_ros.graph.episode_client import EpisodeClient, EpisodeError
-from era_ros.graph.runner import running_graph
+from era_ros.graph.runner import GraphError, running_graph
 
 
 @dataclass
@@ -97,9 +97,14 @@ class RolloutEnv:
         self.training_step = node.create_publisher(UInt32, _join(ns, topics.TRAINING_STEP), topics.LATCHED_QOS)
         self.node = node
         self.prompts = TurnPrompts(context)
+        self.restart: Callable[[], None] | None = None   # set by environments(): relaunch this namespace
+        self.spec: EpisodeSpec | None = None
+        self.failures = 0        # consecutive failed episodes
+        self.retries = 0         # episodes dropped and replayed, in all
+        self.last_seen = "nothing yet"
         self.episode: EpisodeRecord | None = None
         self.current: Observation | None = None
-        self.started = self.progress = 0.0     # episode start and last observation (monotonic seconds)
+        self.started = self.progress = 0.0     # episode start; last observation or action (monotonic s)
 
     def _on_task(self, msg: TaskInfoMsg) -> None:
         self.tasks[msg.episode_id] = convert.msg_to_task_info(msg)
@@ -108,6 +113,7 @@ class RolloutEnv:
         for q in (self.observations, self.rewards):
             while not q.empty():
                 q.get_nowait()
+        self.spec = spec
         self.started = self.progress = time.monotonic()
         first = convert.msg_to_observation(self.client.reset(spec.subset, spec.index, spec.split, spec.seed))
         deadline = time.monotonic() + timeout
@@ -130,7 +136,7 @@ class RolloutEnv:
         action = to_agent_action(parsed, obs.episode_id, obs.step, generation.text)
         self.episode.turns.append(TurnRecord(prompt, generation.token_ids, generation.logprobs, generation.text,
                                              parsed.ok))
-        self.current = None
+        self.current, self.progress = None, time.monotonic()   # the wait for the answer starts now
         self.actions.publish(convert.action_to_msg(action, self.node.get_clock().now().to_msg()))
 
     def wait_observation(self, timeout: float) -> bool:
@@ -142,6 +148,7 @@ class RolloutEnv:
                 obs = convert.msg_to_observation(self.observations.get_nowait())
                 if obs.episode_id == self.episode.episode_id and obs.step == expected:
                     self.current, self.progress = obs, time.monotonic()
+                    self.last_seen = f"observation {obs.step} of {obs.episode_id}"
                     return True
         except queue.Empty:
             pass
@@ -171,37 +178,70 @@ class RolloutEnv:
             r = got[step]
             turn.reward, turn.reward_terms = r.total, (r.success, r.subgoal, r.behavior)
         ep.wall_s = time.monotonic() - self.started
-        self.episode, self.current = None, None
+        self.episode, self.current, self.failures = None, None, 0
         return ep
 
     def publish_training_step(self, step: int) -> None:
         self.training_step.publish(UInt32(data=step))
 
 
+class RolloutError(RuntimeError):
+    """A namespace failed too many episodes in a row; the message names it and what it last saw."""
+
+
+def _recover(env: RolloutEnv, error: Exception, max_failures: int, turn_timeout: float) -> None:
+    """Drop the half-played episode (it never reaches a batch), relaunch the namespace, replay the spec."""
+    env.failures += 1
+    env.retries += 1
+    env.episode = env.current = None
+    if env.failures >= max_failures or env.restart is None:
+        raise RolloutError(f"{env.namespace}: {env.failures} failed episode(s) in a row, the last: {error} "
+                           f"(last seen: {env.last_seen})") from error
+    print(f"[rollout] {env.namespace}: episode dropped ({error}); relaunching the namespace and retrying "
+          f"{env.spec.subset}/{env.spec.index}", flush=True)
+    env.restart()
+    env.begin(env.spec, turn_timeout)
+
+
 def collect(policy, envs: Sequence[RolloutEnv], specs: Sequence[EpisodeSpec], sampling: SamplingOptions,
-            turn_timeout: float = 120.0, on_episode=None) -> list[EpisodeRecord]:
+            turn_timeout: float = 120.0, on_episode=None, max_failures: int = 3) -> list[EpisodeRecord]:
     """Play every episode of ``specs``, spread over the environments in lock step: each round waits for
     every running environment's observation, then generates all their turns in one batch. The batches
     are then the same from run to run (same rows, same order), so with a sampling seed a rollout repeats
-    exactly, which exact resume needs. The seed seeds torch once, not once per batch."""
+    exactly, which exact resume needs. The seed seeds torch once, not once per batch. A namespace that
+    stops answering loses its episode, is relaunched and replays it; ``max_failures`` in a row end the run."""
     if sampling.seed is not None:
         torch.manual_seed(sampling.seed)
         sampling = dataclasses.replace(sampling, seed=None)
     todo, done = list(specs), []
+
+    def advance(env: RolloutEnv) -> None:
+        while env.episode and env.current is None and not env.wait_observation(turn_timeout):
+            time.sleep(0.001)
+        if env.episode and env.current.done:
+            record = env.finish(turn_timeout)
+            done.append(record)
+            if on_episode:
+                on_episode(record)
+            if todo:
+                env.begin(todo.pop(0), turn_timeout)
+
     for env in envs:
         if todo:
-            env.begin(todo.pop(0), turn_timeout)
+            spec = todo.pop(0)
+            try:
+                env.begin(spec, turn_timeout)
+            except (EpisodeError, GraphError) as exc:
+                env.spec = spec
+                _recover(env, exc, max_failures, turn_timeout)
     while any(env.episode for env in envs):
         for env in envs:
-            while env.episode and env.current is None and not env.wait_observation(turn_timeout):
-                time.sleep(0.001)
-            if env.episode and env.current.done:
-                record = env.finish(turn_timeout)
-                done.append(record)
-                if on_episode:
-                    on_episode(record)
-                if todo:
-                    env.begin(todo.pop(0), turn_timeout)
+            while True:
+                try:
+                    advance(env)
+                    break
+                except (EpisodeError, GraphError) as exc:
+                    _recover(env, exc, max_failures, turn_timeout)
         waiting = [env for env in envs if env.episode and env.current is not None and not env.current.done]
         if waiting:
             prompts = [env.prompt() for env in waiting]
@@ -225,14 +265,36 @@ def environments(nodes: list[dict], namespaces: Sequence[str], context: ContextC
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     envs = [RolloutEnv(node, ns, context) for ns in namespaces]
+    graphs: dict[str, contextlib.ExitStack] = {}
+
+    def launch(rollout_env: RolloutEnv) -> None:
+        stack = contextlib.ExitStack()
+        rollout_env.client = stack.enter_context(running_graph(nodes, rollout_env.namespace, workdir=workdir, env=env))
+        graphs[rollout_env.namespace] = stack
+
+    def relaunch(rollout_env: RolloutEnv) -> None:
+        try:
+            graphs.pop(rollout_env.namespace).close()
+        except GraphError as exc:   # expected: the node that stopped answering is why we are here
+            print(f"[rollout] {rollout_env.namespace}: the old graph ended badly: {str(exc).splitlines()[0]}",
+                  flush=True)
+        launch(rollout_env)
+
     try:
-        with contextlib.ExitStack() as graphs:
-            for rollout_env in envs:
-                rollout_env.client = graphs.enter_context(running_graph(
-                    nodes, rollout_env.namespace, workdir=workdir, env=env))
-            yield envs
+        for rollout_env in envs:
+            rollout_env.restart = lambda e=rollout_env: relaunch(e)
+            launch(rollout_env)
+        yield envs
     finally:
+        errors = []
+        for stack in graphs.values():
+            try:
+                stack.close()
+            except GraphError as exc:
+                errors.append(exc)
         executor.shutdown()
         node.destroy_node()
         if own_rclpy:
             rclpy.try_shutdown()
+    if errors:   # reached only when the body ended normally; otherwise its own exception goes on
+        raise errors[0]
