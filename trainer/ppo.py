@@ -228,6 +228,31 @@ def save_checkpoint(out: Path, actor: HFPolicy, critic: Critic, actor_opt, criti
     tmp.rename(final)
 
 
+CURVES = (("success", "success rate"), ("mean_return", "mean return"), ("policy_loss", "policy loss"),
+          ("value_loss", "value loss"))
+
+
+def plot_curves(path: Path, rows: Sequence[dict]) -> None:
+    """The learning curves of a run (success, return, both losses against the iteration) as one PNG
+    beside metrics.csv; matplotlib is imported here so `era --help` does not pay for it."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
+    fig = Figure(figsize=(8, 5), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    iterations = [r["iteration"] + 1 for r in rows]
+    for i, (key, label) in enumerate(CURVES):
+        ax = fig.add_subplot(2, 2, i + 1)
+        ax.plot(iterations, [r[key] for r in rows], marker="o")
+        ax.set_xlabel("PPO iteration")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"PPO, {len(rows)} iterations, {sum(r['episodes'] for r in rows)} episodes")
+    fig.savefig(path)
+
+
 def train(cfg: PPOConfig, progress=print) -> list[dict]:
     """Run cfg.iterations PPO iterations; returns the metrics rows (also in OUT/metrics.csv)."""
     out = Path(cfg.out)
@@ -288,6 +313,7 @@ def train(cfg: PPOConfig, progress=print) -> list[dict]:
             rows.append(iteration_metrics(iteration, episodes, losses, rollout_s, time.monotonic() - start,
                                           sum(env.retries for env in envs) - retried))
             write_metrics(out / "metrics.csv", rows)
+            plot_curves(out / "curves.png", rows)
             progress(f"[ppo] iteration {iteration + 1}/{cfg.iterations}: success {rows[-1]['success']:.2f}, "
                      f"return {rows[-1]['mean_return']:+.2f}, {rows[-1]['turns']} turns "
                      f"({rows[-1]['turns_per_s']:.1f}/s), update {rows[-1]['update_s']:.1f} s")

@@ -114,3 +114,17 @@ def test_a_few_updates_raise_the_high_advantage_response(policy):
         after = [lp.sum().item() for lp in scored()]
     policy.model.eval()
     assert after[0] > before[0] and after[1] < before[1], (before, after)
+
+
+def test_learning_curves_are_drawn(tmp_path):
+    from PIL import Image
+
+    from trainer.ppo import plot_curves
+
+    rows = [{"iteration": i, "episodes": 2, "success": i / 4, "mean_return": i - 2.0, "policy_loss": 0.1 * i,
+             "value_loss": 1.0 / (i + 1)} for i in range(4)]
+    plot_curves(tmp_path / "curves.png", rows)
+    with Image.open(tmp_path / "curves.png") as img:
+        assert img.size == (800, 500)
+        colours = img.convert("RGB").getcolors(maxcolors=1 << 20)
+    assert len(colours) > 10     # lines, text and grid, not a blank canvas
