@@ -300,7 +300,12 @@ def checkpoints(out: Path) -> list[Path]:
 
 
 def rng_state() -> dict:
-    state = {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
+    """Every generator's state in types torch.load(weights_only=True) reads back: numpy's uint32 key as an
+    int64 tensor (uint32 tensors do not survive all_gather_object between processes)."""
+    name, keys, pos, has_gauss, gauss = np.random.get_state()
+    state = {"python": random.getstate(),
+             "numpy": (name, torch.from_numpy(keys.astype(np.int64)), pos, has_gauss, gauss),
+             "torch": torch.get_rng_state()}
     if torch.cuda.is_available():
         state["cuda"] = torch.cuda.get_rng_state()
     return state
@@ -308,7 +313,8 @@ def rng_state() -> dict:
 
 def set_rng_state(state: dict) -> None:
     random.setstate(state["python"])
-    np.random.set_state(state["numpy"])
+    name, keys, pos, has_gauss, gauss = state["numpy"]
+    np.random.set_state((name, keys.numpy().astype(np.uint32), pos, has_gauss, gauss))
     torch.set_rng_state(state["torch"])
     if "cuda" in state:
         torch.cuda.set_rng_state(state["cuda"])
@@ -413,7 +419,7 @@ def load_resume_state(cfg: EPLConfig, world: int, stage_steps: list[int]) -> tup
     if not found:
         raise FileNotFoundError(f"no checkpoint-N/ with {STATE_FILE} in {cfg.out}")
     resume_dir = found[-1]
-    state = torch.load(resume_dir / STATE_FILE, map_location="cpu", weights_only=False)
+    state = torch.load(resume_dir / STATE_FILE, map_location="cpu", weights_only=True)
     if state["world_size"] != world or state["stage_steps"] != stage_steps:
         raise ValueError(f"{resume_dir} was written by a run with {state['world_size']} process(es) and stage "
                          f"steps {state['stage_steps']}; this run has {world} and {stage_steps}")
