@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import signal
 import sys
 import typing
 from collections.abc import Callable
@@ -22,6 +23,9 @@ from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
 from rclpy.exceptions import ParameterException  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+
+SIGNAL_POLL_S = 0.1  # the longest an idle node takes to notice SIGINT/SIGTERM
 
 
 def split_args(argv: list[str], prog: str, description: str) -> list[str]:
@@ -81,27 +85,45 @@ def _declare_fields(node: Node, defaults, prefix: str, declared: dict):
 def run_node(make_node: Callable[[], Node | list[Node]], args: list[str] | None, prog: str,
              description: str) -> int:
     """Init rclpy, build the node (or several composed in one process, sharing one executor thread),
-    spin until SIGINT/SIGTERM or shutdown, clean up; returns the exit code."""
+    spin until SIGINT/SIGTERM or shutdown, clean up; returns the exit code.
+
+    rclpy's own signal handlers are off: they shut the context down from another thread, which races
+    with the executor taking a message (pybind11 then raises "Unable to convert call argument" in
+    take_message). Ours run in the main thread: they note the stop and raise KeyboardInterrupt there,
+    which also cuts short a model load or a generation; spinning in SIGNAL_POLL_S slices lets an idle
+    node notice them.
+    """
     argv = split_args(list(sys.argv[1:] if args is None else args), prog, description)
-    rclpy.init(args=argv)
+    stopping = []
+
+    def on_signal(signum, _frame):
+        stopping.append(signum)
+        raise KeyboardInterrupt
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, on_signal)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
-    executor = SingleThreadedExecutor()  # before the nodes: a signal during their start-up then ends cleanly
+    executor = SingleThreadedExecutor()
     try:
         made = make_node()
         nodes = made if isinstance(made, list) else [made]
         for node in nodes:
             executor.add_node(node)
-        executor.spin()
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SIGNAL_POLL_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterException as exc:  # a -p or params-file value of the wrong type: the user's to fix
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     except Exception:
-        if rclpy.ok():
+        if rclpy.ok() and not stopping:
             raise
-        # SIGINT/SIGTERM shut the context down while the node was still being built: a normal stop
+        # a signal arrived inside a library call, which turned its KeyboardInterrupt into another error
     finally:
+        for signum in (signal.SIGINT, signal.SIGTERM):  # a second signal ends a clean-up that hangs
+            signal.signal(signum, signal.SIG_DFL)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()

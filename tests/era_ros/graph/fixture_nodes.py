@@ -3,6 +3,7 @@ import sys
 from dataclasses import dataclass, field
 
 from rclpy.node import Node
+from sensor_msgs.msg import Image
 
 from era_ros.graph.node_runtime import declare_config, run_node
 
@@ -23,6 +24,8 @@ class FixtureConfig:
     count: int = field(default=0, metadata={"help": "an int parameter"})
     fail_after: float = field(default=0.0, metadata={"help": "exit with code 3 after this many seconds (0: never)"})
     inner: InnerConfig = field(default_factory=InnerConfig, metadata={"help": "a nested config"})
+    flood: bool = field(default=False, metadata={
+        "help": "publish camera-sized images to its own topic every millisecond and take them"})
 
 
 class FixtureNode(Node):
@@ -32,6 +35,12 @@ class FixtureNode(Node):
         self.get_logger().info(f"namespace={self.get_namespace()} config={self.config!r}")
         if self.config.fail_after > 0:
             self.create_timer(self.config.fail_after, self.fail)
+        if self.config.flood:
+            image = Image(height=112, width=112, encoding="rgb8", step=336, data=bytes(112 * 112 * 3))
+            publisher = self.create_publisher(Image, "flood", 100)
+            self.create_subscription(Image, "flood", lambda _msg: None, 100)
+            self.create_timer(0.001, lambda: publisher.publish(image))
+            self.get_logger().info("flooding")
 
     def fail(self):
         self.get_logger().error("failing on purpose")

@@ -86,6 +86,18 @@ def test_signal_exits_zero_without_traceback(sig):
     assert "Traceback" not in out
 
 
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_while_busy_taking_messages_exits_zero(sig):
+    """A signal that lands while the executor takes a message or runs a callback still ends the node
+    quietly (rclpy's own handlers shut the context down from another thread, which once broke a take)."""
+    for delay in (0.05, 0.3, 0.6):
+        proc = start("--ros-args", "-p", "flood:=true")
+        wait_for(proc, "flooding")
+        time.sleep(delay)
+        code, out = stop(proc, sig)
+        assert code == 0 and "Traceback" not in out, f"after {delay} s:\n{out}"
+
+
 def test_help_lists_ros_args():
     out = subprocess.run([*CMD, "--help"], cwd=ROOT, capture_output=True, text=True, timeout=30)
     assert out.returncode == 0 and "--ros-args" in out.stdout
