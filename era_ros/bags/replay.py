@@ -1,8 +1,9 @@
 """`era replay`: play recorded bags back onto live topics.
 
 Replay publishes a bag's raw messages again, with the QoS of the contract, optionally under another
-namespace, with the original timing, a rate factor, or as fast as the subscribers acknowledge them — so
-a recorded episode can drive an agent node as if the simulator were there.
+namespace, with the original timing, a rate factor, as fast as the subscribers acknowledge them, or in
+lock step with an agent: each observation waits for the agent's action on it before the next message
+goes out, as the simulator would, so a recorded episode drives an agent node whatever its speed.
 """
 from __future__ import annotations
 
@@ -21,12 +22,30 @@ from era_ros.contract import topics
 def replay(args) -> int:
     import rclpy
     from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.serialization import deserialize_message
 
     from era_ros.bags.recorder import message_class
 
     rclpy.init()
     node = rclpy.create_node("replay")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     publishers, sent = {}, 0
+    answered: set[tuple[str, int]] = set()
+    answer_topics: dict[int, str] = {}   # lockstep: observation connection -> the action topic answering it
+
+    def wait_for_answer(raw, topic: str) -> None:
+        """Lock step: hold the next message until the agent acted on this observation."""
+        obs = deserialize_message(bytes(raw), message_class("era_msgs/msg/Observation"))
+        if obs.done:
+            return
+        deadline = time.monotonic() + args.ack_timeout
+        while (obs.episode_id, obs.step) not in answered:
+            if time.monotonic() > deadline:
+                raise BagError(f"no action on {topic} for {obs.episode_id}/{obs.step} within {args.ack_timeout:.0f} s")
+            executor.spin_once(timeout_sec=0.05)
+
     try:
         with AnyReader([Path(args.bag)], default_typestore=typestore()) as reader:
             conns = []
@@ -38,6 +57,10 @@ def replay(args) -> int:
                 publishers[c.id] = node.create_publisher(message_class(c.msgtype), name,
                                                          topics.QOS.get(base, topics.TURN_QOS))
                 conns.append(c)
+                if args.mode == "lockstep" and base == topics.OBSERVATION:
+                    answer_topics[c.id] = name[: -len(topics.OBSERVATION)] + topics.ACTION
+                    node.create_subscription(message_class("era_msgs/msg/AgentAction"), answer_topics[c.id],
+                                             lambda m: answered.add((m.episode_id, m.step)), topics.QOS[topics.ACTION])
             if not conns:
                 raise BagError(f"{args.bag}: no topic to replay")
             deadline = time.monotonic() + args.wait
@@ -56,6 +79,8 @@ def replay(args) -> int:
                 if args.mode == "fast":
                     pub.wait_for_all_acked(Duration(seconds=args.ack_timeout))
                 sent += 1
+                if conn.id in answer_topics:
+                    wait_for_answer(raw, answer_topics[conn.id])
     except BagError as exc:
         print(f"era replay: error: {exc}", file=sys.stderr)
         return 2
@@ -64,6 +89,7 @@ def replay(args) -> int:
         return 2
     finally:
         time.sleep(args.linger)  # latched topics stay available a moment for late joiners
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     report(f"Replayed {sent} messages from {args.bag}", ["messages"], [[sent]], {"messages": sent}, args.json)
@@ -75,11 +101,13 @@ def register(subparsers) -> None:
     r.add_argument("bag", help="bag folder")
     r.add_argument("--namespace", default="", help="publish under this namespace instead of the recorded one")
     r.add_argument("--topics", nargs="+", help="only these topics (relative names, e.g. observation task_info)")
-    r.add_argument("--mode", choices=["timed", "fast"], default="timed",
+    r.add_argument("--mode", choices=["timed", "fast", "lockstep"], default="timed",
                    help="timed: original timing divided by --rate; fast: each message as soon as every "
-                        "subscriber acknowledged the previous one")
+                        "subscriber acknowledged the previous one; lockstep: after each observation, wait "
+                        "for the agent's action on it (on the namespace's action topic)")
     r.add_argument("--rate", type=float, default=1.0, help="timed mode: speed factor (2 = twice as fast)")
     r.add_argument("--wait", type=float, default=10.0, help="seconds to wait for subscribers before starting")
     r.add_argument("--subscribers", type=int, default=1, help="subscribers each topic should have before starting")
-    r.add_argument("--ack-timeout", type=float, default=10.0, help="fast mode: seconds to wait for acknowledgements")
+    r.add_argument("--ack-timeout", type=float, default=10.0,
+                   help="fast mode: seconds to wait for acknowledgements; lockstep: for each action")
     r.add_argument("--linger", type=float, default=1.0, help="seconds to stay up after the last message")

@@ -98,24 +98,24 @@ def test_replay_drives_an_agent_node_with_the_same_observations(recorded, tmp_pa
     while node.count_publishers("/replayed/action") == 0 and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.1)   # the agent publishes `action` once its model is loaded
     replay = subprocess.Popen([sys.executable, "-m", "era_ros.cli", "replay", str(bag), "--namespace", "/replayed",
-                               "--topics", topics.OBSERVATION, topics.TASK_INFO, "--mode", "timed", "--rate", "0.5",
-                               "--subscribers", "2"],
+                               "--topics", topics.OBSERVATION, topics.TASK_INFO, "--mode", "lockstep",
+                               "--ack-timeout", "120", "--subscribers", "2"],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     want = [o for e in read_bag(bag) for o in sorted(e.observations.values(), key=lambda o: o.step)]
     answerable = [(o.episode_id, o.step) for o in want if not o.done]
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 600   # lock step: as slow as the agent on a busy machine, never lossy
     while time.monotonic() < deadline and (replay.poll() is None or len(answers) < len(answerable)):
         executor.spin_once(timeout_sec=0.1)
     out, _ = replay.communicate(timeout=30)
     node.destroy_node()
     rclpy.shutdown()
     agent.send_signal(signal.SIGINT)
-    agent.communicate(timeout=60)
-    assert replay.returncode == 0, out
+    agent_log, _ = agent.communicate(timeout=60)
+    assert replay.returncode == 0, out + agent_log
     got = [convert.msg_to_observation(m) for m in seen]
     assert [(o.episode_id, o.step) for o in got] == [(o.episode_id, o.step) for o in want]
     assert all(np.array_equal(a.image, b.image) and a.feedback == b.feedback for a, b in zip(got, want))
-    assert sorted((a.episode_id, a.step) for a in answers) == sorted(answerable)
+    assert sorted((a.episode_id, a.step) for a in answers) == sorted(answerable), agent_log
 
 
 def test_corrupt_bag_is_named_and_others_still_load(recorded, tmp_path):
