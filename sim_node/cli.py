@@ -1,12 +1,18 @@
 """`era sim experts` (scripted-expert success per subset) and `era bench sim` (reset, action and render
-timings), both printed with era_ros.cli.report so scripts can read the last JSON line."""
+timings, or the in-process replay of recorded turns), printed with era_ros.cli.report so scripts can read
+the last JSON line."""
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
+from pathlib import Path
 
+from era_ros.agent_framework.reward import RewardTracker
 from era_ros.cli.report import add_report_command, report
+from era_ros.contract.driver import action_violation
+from era_ros.contract.messages import AgentAction
 from era_ros.contract.subsets import EVAL_EPISODES, SUBSETS
 from sim_node.suites import SUITES, make_simulator
 
@@ -48,7 +54,42 @@ def experts(args) -> int:
     return 1 if failing else 0
 
 
+def replay(path: str, as_json: bool) -> int:
+    """Step recorded episodes in this process, as the driver and reward nodes would over the graph
+    (action check, step or refusal, sim state, reward), without ROS and without the model: the in-process
+    side of `era bench rollout`. The file: {suite, image_size, episodes: [{subset, index, split, seed,
+    actions: [AgentAction fields]}]}."""
+    spec = json.loads(Path(path).read_text())
+    sim = make_simulator(spec["suite"], spec["image_size"])
+    rows, episodes, total = [], [], 0.0
+    for ep in spec["episodes"]:
+        t0 = time.perf_counter()
+        task, obs = sim.reset(ep["subset"], ep["index"], ep["split"], ep["seed"])
+        tracker = RewardTracker()
+        prev = sim.sim_state()
+        tracker.reset(prev)
+        for fields in ep["actions"]:
+            action = AgentAction(**{**fields, "vector": tuple(fields["vector"])})
+            reason = action_violation(action, sim.level, task.skills)
+            obs = sim.reject(reason) if reason else sim.step(action)
+            cur = sim.sim_state()
+            tracker.step(prev, cur, action)
+            prev = cur
+        seconds = time.perf_counter() - t0
+        total += seconds
+        episodes.append({"steps": obs.step, "success": bool(obs.success), "done": bool(obs.done), "seconds": seconds})
+        rows.append([ep["subset"], ep["index"], obs.step, obs.success, seconds])
+    sim.close()
+    turns = sum(len(ep["actions"]) for ep in spec["episodes"])
+    data = {"episodes": episodes, "turns": turns, "seconds": total, "seconds_per_turn": total / max(turns, 1)}
+    report(f"In-process replay of {turns} turns ({spec['suite']}, {spec['image_size']} px), resets included",
+           ["subset", "index", "steps", "success", "seconds"], rows, data, as_json)
+    return 0
+
+
 def bench(args) -> int:
+    if args.replay:
+        return replay(args.replay, args.json)
     rows, data = [], {}
     for suite in SUITES:
         sim = make_simulator(suite, args.image_size)
@@ -95,7 +136,10 @@ def register(subparsers) -> None:
 
 def register_bench(subparsers) -> None:
     p = add_report_command(subparsers, "sim", bench, "simulator reset / action / render timings per suite", BENCH_DOC,
-                           "{suite: {reset_s, step_s, action_s, render_ms, image_size, actions}}.")
+                           "{suite: {reset_s, step_s, action_s, render_ms, image_size, actions}}; with --replay: "
+                           "episodes[{steps, success, done, seconds}], turns, seconds, seconds_per_turn.")
+    p.add_argument("--replay", metavar="FILE", help="time these recorded episodes in process instead "
+                   "(JSON written by `era bench rollout`)")
     p.add_argument("--episodes", type=int, default=3, help="expert episodes per suite")
     p.add_argument("--image-size", type=int, default=500, help="observation size (the paper's 500)")
 

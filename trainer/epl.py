@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import random
 import shutil
 import time
@@ -30,7 +29,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import torch.distributed as dist
 import torch.nn.functional as F
 from torch.nn.parallel import DistributedDataParallel
 from torch.optim.lr_scheduler import LambdaLR
@@ -39,6 +37,7 @@ from transformers import get_cosine_schedule_with_warmup
 
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import Prompt
+from trainer.data_parallel import Processes, init_processes, rng_state, set_rng_state
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, READING, TRAJ_AUG, Sample
 from trainer.shared_prefix import SharedPrefixLM
 
@@ -299,27 +298,6 @@ def checkpoints(out: Path) -> list[Path]:
     return sorted(found, key=lambda p: int(p.name[11:]))
 
 
-def rng_state() -> dict:
-    """Every generator's state in types torch.load(weights_only=True) reads back: numpy's uint32 key as an
-    int64 tensor (uint32 tensors do not survive all_gather_object between processes)."""
-    name, keys, pos, has_gauss, gauss = np.random.get_state()
-    state = {"python": random.getstate(),
-             "numpy": (name, torch.from_numpy(keys.astype(np.int64)), pos, has_gauss, gauss),
-             "torch": torch.get_rng_state()}
-    if torch.cuda.is_available():
-        state["cuda"] = torch.cuda.get_rng_state()
-    return state
-
-
-def set_rng_state(state: dict) -> None:
-    random.setstate(state["python"])
-    name, keys, pos, has_gauss, gauss = state["numpy"]
-    np.random.set_state((name, keys.numpy().astype(np.uint32), pos, has_gauss, gauss))
-    torch.set_rng_state(state["torch"])
-    if "cuda" in state:
-        torch.cuda.set_rng_state(state["cuda"])
-
-
 def save_checkpoint(out: Path, policy: HFPolicy, procs: Processes, cfg: EPLConfig, history: list[dict],
                     optimizer: torch.optim.Optimizer, scheduler: LambdaLR, *, global_step: int, stage: int,
                     stage_step: int, stage_steps: list[int]) -> None:
@@ -327,11 +305,7 @@ def save_checkpoint(out: Path, policy: HFPolicy, procs: Processes, cfg: EPLConfi
     RNG state and the position in the step plan (the data order follows from it). The folder is written
     as .tmp and then renamed, so a run killed while saving still leaves a whole checkpoint behind; loss.csv
     is rewritten with it, so the two never disagree."""
-    if procs.world > 1:
-        rngs = [None] * procs.world
-        dist.all_gather_object(rngs, rng_state())
-    else:
-        rngs = [rng_state()]
+    rngs = procs.gather(rng_state())
     if not procs.main:
         return
     final, tmp = out / f"checkpoint-{global_step}", out / f"checkpoint-{global_step}.tmp"
@@ -349,45 +323,6 @@ def save_checkpoint(out: Path, policy: HFPolicy, procs: Processes, cfg: EPLConfi
 
 # ----------------------------------------------------------------------------------------------------
 # Set-up: processes, data, resume point, model, optimizer.
-
-@dataclass(frozen=True)
-class Processes:
-    """This process's place in a torchrun job (rank 0 of 1 outside torchrun) and the device it trains on."""
-    rank: int
-    world: int
-    device: str
-    use_cuda: bool
-
-    @property
-    def main(self) -> bool:
-        return self.rank == 0
-
-    def all_sum(self, *values: float) -> list[float]:
-        t = torch.tensor(values, dtype=torch.float64, device=self.device)
-        if self.world > 1:
-            dist.all_reduce(t)
-        return t.tolist()
-
-
-def init_processes(cfg: EPLConfig) -> Processes:
-    """Join torchrun's process group, if there is one, and give each process of a node its share of the
-    cores: N processes that each took every core would oversubscribe them."""
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    rank = int(os.environ.get("RANK", "0"))
-    local_rank = int(os.environ.get("LOCAL_RANK", "0"))
-    local_world = int(os.environ.get("LOCAL_WORLD_SIZE", "1"))
-    use_cuda = torch.cuda.is_available() if cfg.device == "auto" else cfg.device.startswith("cuda")
-    if world > 1:
-        device = f"cuda:{local_rank}" if use_cuda else "cpu"
-        if use_cuda:
-            torch.cuda.set_device(device)
-        dist.init_process_group("nccl" if use_cuda else "gloo")
-    else:
-        device = ("cuda" if use_cuda else "cpu") if cfg.device == "auto" else cfg.device
-    torch.set_flush_denormal(True)  # denormal floats make a CPU AdamW step orders of magnitude slower
-    torch.set_num_threads(cfg.num_threads or max(1, len(os.sched_getaffinity(0)) // local_world))
-    return Processes(rank=rank, world=world, device=device, use_cuda=use_cuda)
-
 
 def stage_datasets(cfg: EPLConfig, stages: Sequence[Stage], data: Mapping[str, Sequence[Sample]],
                    world: int) -> list[list[Sample]]:
@@ -521,7 +456,7 @@ def train_step(forward: torch.nn.Module, micro_batches: Sequence[dict[str, torch
 
 def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     """Run the curriculum of `cfg` on `data` ({prior name: samples}), resuming if asked; only rank 0 writes."""
-    procs = init_processes(cfg)
+    procs = init_processes(cfg.device, cfg.num_threads)
     out = Path(cfg.out)
     stages = resolve_curriculum(cfg.curriculum, cfg.epochs)
     datasets = stage_datasets(cfg, stages, data, procs.world)
@@ -591,9 +526,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
         if history:
             write_csv(out / "loss.csv", history)
             plot_loss(out / "loss.png", history)
-    if procs.world > 1:
-        dist.barrier()
-        dist.destroy_process_group()
+    procs.finish()
     return EPLResult(steps=global_step, samples=samples_seen, seconds=seconds,
                      first_loss=history[0]["loss"] if history else math.nan,
                      final_loss=history[-1]["loss"] if history else math.nan,

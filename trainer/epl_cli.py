@@ -2,7 +2,8 @@
 
 With `--bags`, the priors the curriculum needs are built from the recorded episodes (trainer.datasets);
 a `--data` file holds `{prior name: [Sample, ...]}`, written with `pickle.dump` or `torch.save`. Every
-EPLConfig field is a flag (`--micro-batch-size`, `--no-freeze-vision`, ...). Under torchrun the same
+EPLConfig field is a flag (`--micro-batch-size`, `--no-freeze-vision`, ...) and a key of the YAML file
+`--config` reads (trainer.run_config). Under torchrun the same
 command runs data-parallel: `torchrun --nproc_per_node 2 --no-python era train epl ...` (or
 `torchrun --nproc_per_node 2 -m trainer.epl_cli ...` without the `era` entry point).
 """
@@ -19,6 +20,7 @@ import zipfile
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 from era_ros.cli.report import add_report_command  # noqa: E402  (no heavy imports)
+from trainer.run_config import add_config_flags, config_from_args  # noqa: E402
 
 RESULT_KEYS = "steps, samples, seconds, first_loss, final_loss, world_size, out, stopped_early, samples_per_second."
 
@@ -44,7 +46,7 @@ def add_epl_parser(subparsers) -> argparse.ArgumentParser:
                         "raw, traj_aug, env_anchored, external)")
     p.add_argument("--external", nargs="*", default=[], help="local OpenO1-SFT / SpaceThinker JSONL or parquet "
                    "files for the external-knowledge prior (with --bags)")
-    _config_flags(p, EPLConfig)
+    add_config_flags(p, EPLConfig)
     p.set_defaults(corpus=None)
     return p
 
@@ -59,7 +61,7 @@ def add_reading_parser(subparsers) -> argparse.ArgumentParser:
                            argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--samples", type=int, default=16000, help="corpus size (one epoch unless --max-steps)")
     p.add_argument("--corpus-seed", type=int, default=0, help="seed of the corpus")
-    _config_flags(p, EPLConfig, skip=("curriculum", "epochs"))
+    add_config_flags(p, EPLConfig, skip=("curriculum", "epochs"))
     p.set_defaults(curriculum="reading", epochs=(), corpus="reading")
     return p
 
@@ -70,10 +72,12 @@ def add_ppo_parser(subparsers) -> argparse.ArgumentParser:
     p = add_report_command(subparsers, "ppo", _ppo, "online RL: turn-level PPO over the ROS graph (trainer.ppo)",
                            "Starts --envs namespaces (sim + reward node each), plays their episodes with the "
                            "policy in this process, and updates actor and critic from the EPL checkpoint "
-                           "--model. A --preset sets the fields left at their defaults.",
+                           "--model. Settings come from the defaults, then --preset, then --config FILE, then "
+                           "the flags typed.",
                            "iterations[] rows of OUT/metrics.csv.", argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--preset", choices=sorted(PRESETS), help="learning rates and schedule of a model family")
-    _config_flags(p, PPOConfig)
+    p.add_argument("--preset", choices=sorted(PRESETS), help="learning rates and schedule of a model family: "
+                   + "; ".join(f"{name}: {values}" for name, values in sorted(PRESETS.items())))
+    add_config_flags(p, PPOConfig)
     return p
 
 
@@ -83,40 +87,10 @@ def _ppo(args) -> int:
     from trainer.ppo import PPOConfig, PRESETS, train
 
     disable_progress_bar()
-    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(PPOConfig)}
-    for key, value in PRESETS.get(args.preset, {}).items():
-        if values[key] == getattr(PPOConfig, key):
-            values[key] = value
-    rows = train(PPOConfig(**values))
+    rows = train(config_from_args(PPOConfig, args, PRESETS.get(args.preset)))
     if args.json:
         print(json.dumps({"iterations": rows}))
     return 0
-
-
-def _config_flags(p: argparse.ArgumentParser, config, skip: tuple[str, ...] = ()) -> None:
-    for f in dataclasses.fields(config):
-        if f.name in skip:
-            continue
-        flag = "--" + f.name.replace("_", "-")
-        kwargs = {"default": f.default, "help": f.metadata["help"], "dest": f.name}
-        if isinstance(f.default, bool):
-            kwargs["action"] = argparse.BooleanOptionalAction
-        elif isinstance(f.default, tuple):
-            kwargs["type"] = _comma_tuple(type(f.default[0]) if f.default else int)
-        else:
-            kwargs["type"] = type(f.default)
-        if f.name in ("model", "out"):
-            kwargs["required"] = True
-        p.add_argument(flag, **kwargs)
-
-
-def _comma_tuple(item_type):
-    """A flag whose value is a comma-separated list ("base,complex", "2,1")."""
-    def parse(text: str) -> tuple:
-        return tuple(item_type(x.strip()) for x in text.split(",") if x.strip())
-
-    parse.__name__ = f"comma-separated {item_type.__name__}s"
-    return parse
 
 
 def load_samples(path: str) -> dict:
@@ -153,7 +127,7 @@ def _epl(args) -> int:
 
     disable_progress_bar()  # transformers' own bars (loading, saving shards) would interleave with ours
 
-    cfg = EPLConfig(**{f.name: getattr(args, f.name) for f in dataclasses.fields(EPLConfig)})
+    cfg = config_from_args(EPLConfig, args)
     if args.corpus == "reading":
         from trainer.reading import reading_samples
         from trainer.sample import READING

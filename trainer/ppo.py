@@ -10,6 +10,11 @@ After every update the trainer publishes `training_step`, so the reward node's s
 
 Both actor and critic start from the EPL checkpoint. The defaults are the paper's for a real
 Qwen2.5-VL; `PRESETS["embedded"]` holds the learning rates for the tiny default model.
+
+Under torchrun (`torchrun --nproc_per_node 2 --no-python era train ppo ...`) every process plays its own
+`envs` namespaces and its share of the iteration's episodes, and the update is data-parallel: each
+process weighs its share of a mini-batch by its size, the gradients are summed over the processes, so
+every process takes the step of the whole mini-batch and the copies stay identical.
 """
 from __future__ import annotations
 
@@ -27,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import SamplingOptions
@@ -34,6 +40,7 @@ from trainer.advantages import (ESTIMATORS, TOKEN, TURN, bi_level_gae, final_val
                                 turn_advantages_per_token, turn_level_gae)
 from trainer.collect import recording, wait_for_recorder
 from trainer.critic import Critic
+from trainer.data_parallel import Processes, init_processes
 from trainer.ppo_loss import entropy, kl_to_reference, policy_loss, value_loss
 from trainer.rollout import EpisodeRecord, EpisodeSpec, collect, environments
 
@@ -46,9 +53,10 @@ class PPOConfig:
     out: str = field(default="", metadata={"help": "run folder: checkpoints, metrics.csv, plots, rollout bags"})
     suite: str = field(default="low", metadata={"help": "task level: low (EB-Manipulation) or high (EB-ALFRED)"})
     subsets: tuple[str, ...] = field(default=("base",), metadata={"help": "subsets the training episodes come from"})
-    envs: int = field(default=2, metadata={"help": "environment namespaces (sim + reward node each)"})
+    envs: int = field(default=2, metadata={"help": "environment namespaces (sim + reward node each), per process"})
     episodes_per_iteration: int = field(default=0, metadata={
-        "help": "rollout batch in episodes; 0 = one per environment (the paper: rollout batch = environments)"})
+        "help": "rollout batch in episodes, all processes together; 0 = one per environment (the paper: "
+                "rollout batch = environments)"})
     iterations: int = field(default=50, metadata={"help": "PPO iterations (the paper: 15 high level, 50 low level)"})
     first_index: int = field(default=0, metadata={"help": "index of the first training episode of each subset"})
     image_size: int = field(default=112, metadata={"help": "camera image side (match the model's training)"})
@@ -84,6 +92,7 @@ class PPOConfig:
         "help": "continue from OUT/checkpoint (actor, critic, optimizers, RNG, iteration) instead of starting anew"})
     record: bool = field(default=True, metadata={
         "help": "record every namespace's rollouts to a bag under OUT/rollouts (replayable, EPL-ready)"})
+    progress: bool = field(default=True, metadata={"help": "show a tqdm progress bar of the rollout episodes"})
 
 
 PRESETS = {
@@ -115,11 +124,13 @@ def sim_nodes(cfg: PPOConfig) -> list[dict]:
              "parameters": {"use_subgoal": use_subgoal, "use_behavior": use_behavior}}]
 
 
-def episode_specs(cfg: PPOConfig, iteration: int) -> list[EpisodeSpec]:
-    """Fresh training episodes every iteration, subsets in turn: iteration k takes the k-th block."""
-    n = cfg.episodes_per_iteration or cfg.envs
+def episode_specs(cfg: PPOConfig, iteration: int, procs: Processes) -> list[EpisodeSpec]:
+    """Fresh training episodes every iteration, subsets in turn: iteration k takes the k-th block, and
+    each process every world-th episode of it."""
+    n = cfg.episodes_per_iteration or cfg.envs * procs.world
     start = cfg.first_index + iteration * n
-    return [EpisodeSpec(cfg.subsets[(start + i) % len(cfg.subsets)], start + i, "train", 0) for i in range(n)]
+    specs = [EpisodeSpec(cfg.subsets[(start + i) % len(cfg.subsets)], start + i, "train", 0) for i in range(n)]
+    return specs[procs.rank::procs.world]
 
 
 @torch.no_grad()
@@ -150,41 +161,68 @@ def critic_values(critic: Critic, exp: Experience, gae: str) -> torch.Tensor:
     return critic.value(exp.prompt)[None] if gae == TURN else critic.token_values(exp.prompt, exp.token_ids)
 
 
-def update_critic(critic: Critic, optimizer, batch: Sequence[Experience], cfg: PPOConfig) -> float:
-    values = torch.cat([critic_values(critic, e, cfg.gae) for e in batch])
-    old = torch.cat([e.old_values for e in batch])
-    loss = value_loss(values, old, torch.cat([e.returns for e in batch]) - old, cfg.value_clip)
-    optimizer.zero_grad()
-    loss.backward()
-    torch.nn.utils.clip_grad_norm_([p for p in critic.parameters() if p.requires_grad], cfg.max_grad_norm)
+def step(optimizer, params: list, procs: Processes, max_grad_norm: float) -> None:
+    """Sum the processes' gradients, clip the whole mini-batch's gradient, step."""
+    procs.sum_gradients(params)
+    torch.nn.utils.clip_grad_norm_(params, max_grad_norm)
     optimizer.step()
-    return loss.item()
+
+
+def update_critic(critic: Critic, optimizer, batch: Sequence[Experience], cfg: PPOConfig, procs: Processes) -> float:
+    """One value step on a mini-batch, of which ``batch`` is this process's share (perhaps empty)."""
+    params = [p for p in critic.parameters() if p.requires_grad]
+    optimizer.zero_grad()
+    n = sum(len(e.old_values) for e in batch)      # turns, or tokens for the token-level estimators
+    (n_all,) = procs.all_sum(n)
+    loss_sum = 0.0
+    if batch:
+        values = torch.cat([critic_values(critic, e, cfg.gae) for e in batch])
+        old = torch.cat([e.old_values for e in batch])
+        loss = value_loss(values, old, torch.cat([e.returns for e in batch]) - old, cfg.value_clip)
+        (loss * n / n_all).backward()
+        loss_sum = loss.item() * n
+    step(optimizer, params, procs, cfg.max_grad_norm)
+    (loss_all,) = procs.all_sum(loss_sum)
+    return loss_all / n_all
 
 
 def update_actor(actor: HFPolicy, reference: HFPolicy | None, optimizer, batch: Sequence[Experience],
-                 cfg: PPOConfig) -> dict[str, float]:
-    scored = [actor.score_response(e.prompt, e.token_ids, cfg.temperature, cfg.top_p) for e in batch]
-    new_logprobs = [s[0] for s in scored]
-    pg_loss, stats = policy_loss(new_logprobs, [e.old_logprobs for e in batch], [e.advantages for e in batch],
-                                 cfg.clip, cfg.token_mean)
-    ent = entropy([s[1] for s in scored], cfg.token_mean)
-    loss = pg_loss - cfg.entropy_coef * ent
-    if reference is not None:
-        with torch.no_grad():
-            ref = [reference.response_logprobs(e.prompt, e.token_ids, cfg.temperature, cfg.top_p) for e in batch]
-        loss = loss + cfg.kl_coef * kl_to_reference(new_logprobs, ref, cfg.token_mean)
+                 cfg: PPOConfig, procs: Processes) -> dict[str, float]:
+    """One policy step on a mini-batch, of which ``batch`` is this process's share (perhaps empty)."""
+    params = [p for p in actor.model.parameters() if p.requires_grad]
     optimizer.zero_grad()
-    loss.backward()
-    torch.nn.utils.clip_grad_norm_([p for p in actor.model.parameters() if p.requires_grad], cfg.max_grad_norm)
-    optimizer.step()
-    return {"policy_loss": pg_loss.item(), "entropy": ent.item(), "clip_fraction": stats.clip_fraction,
-            "approx_kl": stats.approx_kl}
+    tokens = sum(len(e.token_ids) for e in batch)
+    n = tokens if cfg.token_mean else len(batch)   # what the loss averages over
+    n_all, tokens_all = procs.all_sum(n, tokens)
+    sums = [0.0] * 4
+    if batch:
+        scored = [actor.score_response(e.prompt, e.token_ids, cfg.temperature, cfg.top_p) for e in batch]
+        new_logprobs = [s[0] for s in scored]
+        pg_loss, stats = policy_loss(new_logprobs, [e.old_logprobs for e in batch], [e.advantages for e in batch],
+                                     cfg.clip, cfg.token_mean)
+        ent = entropy([s[1] for s in scored], cfg.token_mean)
+        loss = pg_loss - cfg.entropy_coef * ent
+        if reference is not None:
+            with torch.no_grad():
+                ref = [reference.response_logprobs(e.prompt, e.token_ids, cfg.temperature, cfg.top_p) for e in batch]
+            loss = loss + cfg.kl_coef * kl_to_reference(new_logprobs, ref, cfg.token_mean)
+        (loss * n / n_all).backward()
+        sums = [pg_loss.item() * n, ent.item() * n, stats.clip_fraction * tokens, stats.approx_kl * tokens]
+    step(optimizer, params, procs, cfg.max_grad_norm)
+    pg, ent_, clipped, kl = procs.all_sum(*sums)
+    return {"policy_loss": pg / n_all, "entropy": ent_ / n_all, "clip_fraction": clipped / tokens_all,
+            "approx_kl": kl / tokens_all}
 
 
-def minibatches(items: Sequence[Experience], size: int, rng: random.Random) -> list[list[Experience]]:
+def minibatches(items: Sequence[Experience], size: int, rng: random.Random, procs: Processes) -> list[list[Experience]]:
+    """This process's share of each mini-batch of ``size`` turns: its own turns, shuffled, in chunks of
+    size / world. Every process takes part in as many mini-batches as the one that has the most."""
+    share = max(1, math.ceil(size / procs.world))
     order = list(range(len(items)))
     rng.shuffle(order)
-    return [[items[i] for i in order[k:k + size]] for k in range(0, len(order), size)]
+    chunks = [[items[i] for i in order[k:k + share]] for k in range(0, len(order), share)]
+    most = max(procs.gather(len(chunks)))
+    return chunks + [[] for _ in range(most - len(chunks))]
 
 
 def iteration_metrics(iteration: int, episodes: Sequence[EpisodeRecord], losses: list[dict], rollout_s: float,
@@ -214,18 +252,28 @@ def write_metrics(path: Path, rows: Sequence[dict]) -> None:
 
 
 def save_checkpoint(out: Path, actor: HFPolicy, critic: Critic, actor_opt, critic_opt, rng: random.Random,
-                    iteration: int, rows: list[dict]) -> None:
+                    iteration: int, rows: list[dict], procs: Processes) -> None:
     """Everything the next iteration depends on, written beside and then swapped in, so a kill while
-    saving leaves the previous checkpoint whole."""
+    saving leaves the previous checkpoint whole. The weights and optimizers are the same in every
+    process; the random generators are each process's own."""
+    rngs = procs.gather({"python_rng": rng.getstate(), "torch_rng": torch.get_rng_state()})
+    if not procs.main:
+        return
     tmp, final = out / "checkpoint.tmp", out / "checkpoint"
     shutil.rmtree(tmp, ignore_errors=True)
     actor.save_pretrained(tmp / "actor")
     critic.save_pretrained(tmp / "critic")
     torch.save({"actor_optimizer": actor_opt.state_dict(), "critic_optimizer": critic_opt.state_dict(),
-                "python_rng": rng.getstate(), "torch_rng": torch.get_rng_state(), "next_iteration": iteration + 1,
-                "rows": rows}, tmp / "trainer_state.pt")
+                "rngs": rngs, "world_size": procs.world, "next_iteration": iteration + 1, "rows": rows},
+               tmp / "trainer_state.pt")
     shutil.rmtree(final, ignore_errors=True)
     tmp.rename(final)
+
+
+def slim(episode: EpisodeRecord) -> EpisodeRecord:
+    """The episode without its prompts (images), for the metrics of all processes on the main one."""
+    return dataclasses.replace(episode, final_prompt=None,
+                               turns=[dataclasses.replace(t, prompt=None) for t in episode.turns])
 
 
 CURVES = (("success", "success rate"), ("mean_return", "mean return"), ("policy_loss", "policy loss"),
@@ -253,35 +301,45 @@ def plot_curves(path: Path, rows: Sequence[dict]) -> None:
     fig.savefig(path)
 
 
-def train(cfg: PPOConfig, progress=print) -> list[dict]:
+def train(cfg: PPOConfig) -> list[dict]:
     """Run cfg.iterations PPO iterations; returns the metrics rows (also in OUT/metrics.csv)."""
+    procs = init_processes()
     out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "ppo_config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=2) + "\n")
     checkpoint = out / "checkpoint"
     if cfg.resume and not (checkpoint / "trainer_state.pt").exists():
         raise FileNotFoundError(f"--resume: no checkpoint in {checkpoint}")
+    if procs.main:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "ppo_config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=2) + "\n")
     start_from = checkpoint if cfg.resume else Path(cfg.model)
-    torch.manual_seed(cfg.seed)
-    rng = random.Random(cfg.seed)
+    torch.manual_seed(cfg.seed + procs.rank)
+    rng = random.Random(cfg.seed + 1_000_003 * procs.rank)
     actor = HFPolicy(HFPolicyConfig(model=str(start_from / "actor" if cfg.resume else start_from),
-                                    freeze_vision=cfg.freeze_vision))
-    critic = Critic(start_from / "critic" if cfg.resume else start_from, freeze_vision=cfg.freeze_vision)
-    reference = HFPolicy(HFPolicyConfig(model=cfg.model)) if cfg.kl_coef > 0 else None
+                                    device=procs.device, freeze_vision=cfg.freeze_vision))
+    critic = Critic(start_from / "critic" if cfg.resume else start_from, device=procs.device,
+                    freeze_vision=cfg.freeze_vision)
+    reference = HFPolicy(HFPolicyConfig(model=cfg.model, device=procs.device)) if cfg.kl_coef > 0 else None
     actor_opt = torch.optim.AdamW([p for p in actor.model.parameters() if p.requires_grad], lr=cfg.actor_lr)
     critic_opt = torch.optim.AdamW([p for p in critic.parameters() if p.requires_grad], lr=cfg.critic_lr)
     rows: list[dict] = []
     first_iteration = 0
     if cfg.resume:
         state = torch.load(checkpoint / "trainer_state.pt", weights_only=True)
+        if state["world_size"] != procs.world:
+            raise ValueError(f"--resume: {checkpoint} was written by {state['world_size']} process(es), this run "
+                             f"has {procs.world}; the episode split and the random streams depend on it")
         actor_opt.load_state_dict(state["actor_optimizer"])
         critic_opt.load_state_dict(state["critic_optimizer"])
-        rng.setstate(state["python_rng"])
-        torch.set_rng_state(state["torch_rng"])
+        rng.setstate(state["rngs"][procs.rank]["python_rng"])
+        torch.set_rng_state(state["rngs"][procs.rank]["torch_rng"])
         first_iteration, rows = state["next_iteration"], state["rows"]
     sampling = SamplingOptions(max_new_tokens=cfg.max_new_tokens, temperature=cfg.temperature, top_p=cfg.top_p)
-    namespaces = [f"/ppo{i}" for i in range(cfg.envs)]
-    with environments(sim_nodes(cfg), namespaces, workdir=out / "graphs") as envs, contextlib.ExitStack() as bags:
+    namespaces = [f"/ppo{procs.rank * cfg.envs + i}" for i in range(cfg.envs)]
+    mine = len(episode_specs(cfg, 0, procs))
+    bar = tqdm(total=cfg.iterations * mine, initial=first_iteration * mine, desc="PPO", unit="episode",
+               disable=not (cfg.progress and procs.main), dynamic_ncols=True)
+    with environments(sim_nodes(cfg), namespaces, workdir=out / "graphs", node_name=f"ppo_trainer{procs.rank}") as envs, \
+            contextlib.ExitStack() as bags:
         if cfg.record:
             for env in envs:
                 bag = out / "rollouts" / f"{env.namespace.strip('/')}_from{first_iteration}"
@@ -291,34 +349,42 @@ def train(cfg: PPOConfig, progress=print) -> list[dict]:
             start = time.monotonic()
             actor.model.eval()
             retried = sum(env.retries for env in envs)
-            episodes = collect(actor, envs, episode_specs(cfg, iteration),
-                               dataclasses.replace(sampling, seed=cfg.seed * 100_003 + iteration), cfg.turn_timeout_s)
+            bar.set_postfix_str(f"iteration {iteration + 1}: rollout", refresh=True)
+            episodes = collect(actor, envs, episode_specs(cfg, iteration, procs),
+                               dataclasses.replace(sampling, seed=cfg.seed * 100_003 + iteration + 7919 * procs.rank),
+                               cfg.turn_timeout_s, on_episode=lambda _: bar.update(1))
             rollout_s = time.monotonic() - start
+            bar.set_postfix_str(f"iteration {iteration + 1}: update", refresh=True)
             start = time.monotonic()
             losses: list[dict] = []
             if iteration == 0:   # critic warm-up on the initial rollout, the actor held fixed
                 for _ in range(cfg.critic_warmup):
                     batch = experiences(episodes, critic, cfg)
-                    losses += [{"value_loss": update_critic(critic, critic_opt, mb, cfg)}
-                               for mb in minibatches(batch, cfg.minibatch_turns, rng)]
+                    losses += [{"value_loss": update_critic(critic, critic_opt, mb, cfg, procs)}
+                               for mb in minibatches(batch, cfg.minibatch_turns, rng, procs)]
             actor.model.train()
             for _ in range(cfg.update_epochs):
                 batch = experiences(episodes, critic, cfg)
-                for mb in minibatches(batch, cfg.minibatch_turns, rng):
-                    metrics = update_actor(actor, reference, actor_opt, mb, cfg)
-                    metrics["value_loss"] = update_critic(critic, critic_opt, mb, cfg)
+                for mb in minibatches(batch, cfg.minibatch_turns, rng, procs):
+                    metrics = update_actor(actor, reference, actor_opt, mb, cfg, procs)
+                    metrics["value_loss"] = update_critic(critic, critic_opt, mb, cfg, procs)
                     losses.append(metrics)
             for env in envs:
                 env.publish_training_step(iteration + 1)
-            rows.append(iteration_metrics(iteration, episodes, losses, rollout_s, time.monotonic() - start,
-                                          sum(env.retries for env in envs) - retried))
-            write_metrics(out / "metrics.csv", rows)
-            plot_curves(out / "curves.png", rows)
-            progress(f"[ppo] iteration {iteration + 1}/{cfg.iterations}: success {rows[-1]['success']:.2f}, "
-                     f"return {rows[-1]['mean_return']:+.2f}, {rows[-1]['turns']} turns "
-                     f"({rows[-1]['turns_per_s']:.1f}/s), update {rows[-1]['update_s']:.1f} s")
+            update_s = time.monotonic() - start
+            everyone = procs.gather(([slim(ep) for ep in episodes], rollout_s, sum(env.retries for env in envs) - retried))
+            rows.append(iteration_metrics(iteration, [ep for eps, _, _ in everyone for ep in eps], losses,
+                                          max(r for _, r, _ in everyone), update_s, sum(n for _, _, n in everyone)))
+            if procs.main:
+                write_metrics(out / "metrics.csv", rows)
+                plot_curves(out / "curves.png", rows)
+                bar.write(f"[ppo] iteration {iteration + 1}/{cfg.iterations}: success {rows[-1]['success']:.2f}, "
+                          f"return {rows[-1]['mean_return']:+.2f}, {rows[-1]['turns']} turns "
+                          f"({rows[-1]['turns_per_s']:.1f}/s), update {rows[-1]['update_s']:.1f} s")
             if cfg.save_interval and (iteration + 1) % cfg.save_interval == 0 or iteration + 1 == cfg.iterations:
-                save_checkpoint(out, actor, critic, actor_opt, critic_opt, rng, iteration, rows)
+                save_checkpoint(out, actor, critic, actor_opt, critic_opt, rng, iteration, rows, procs)
         if cfg.record:
             time.sleep(1.0)  # the last rewards reach the recorders too
+    bar.close()
+    procs.finish()
     return rows

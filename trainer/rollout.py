@@ -34,7 +34,7 @@ from era_ros.agent_framework.context import ContextConfig
 from era_ros.agent_framework.response import parse_response, to_agent_action
 from era_ros.agent_framework.turn_prompt import TurnPrompts
 from era_ros.contract import convert, topics
-from era_ros.contract.messages import Observation, TaskInfo
+from era_ros.contract.messages import AgentAction, Observation, TaskInfo
 from era_ros.graph.episode_client import EpisodeClient, EpisodeError
 from era_ros.graph.runner import GraphError, running_graph
 
@@ -46,6 +46,7 @@ class TurnRecord:
     logprobs: list[float]
     text: str
     parse_ok: bool
+    action: AgentAction | None = None    # what was published, as the driver received it
     reward: float = 0.0
     reward_terms: tuple[float, float, float] = (0.0, 0.0, 0.0)   # (success, subgoal, behavior)
 
@@ -135,7 +136,7 @@ class RolloutEnv:
         self.prompts.record(obs.step, parsed)
         action = to_agent_action(parsed, obs.episode_id, obs.step, generation.text)
         self.episode.turns.append(TurnRecord(prompt, generation.token_ids, generation.logprobs, generation.text,
-                                             parsed.ok))
+                                             parsed.ok, action))
         self.current, self.progress = None, time.monotonic()   # the wait for the answer starts now
         self.actions.publish(convert.action_to_msg(action, self.node.get_clock().now().to_msg()))
 
@@ -250,16 +251,27 @@ def collect(policy, envs: Sequence[RolloutEnv], specs: Sequence[EpisodeSpec], sa
     return done
 
 
+def wait_until_gone(node: Node, namespace: str, timeout: float = 30.0) -> float:
+    """Wait until no driver publishes this namespace's observations; returns the seconds waited. A killed
+    node's endpoints stay in this process's discovery cache until its lease runs out (FastDDS: 20 s); a
+    graph relaunched before then finds the dead reset server "ready", and the first reset request goes
+    to it and is lost."""
+    start = time.monotonic()
+    while node.count_publishers(_join(namespace, topics.OBSERVATION)) and time.monotonic() < start + timeout:
+        time.sleep(0.1)
+    return time.monotonic() - start
+
+
 @contextlib.contextmanager
 def environments(nodes: list[dict], namespaces: Sequence[str], context: ContextConfig | None = None,
-                 workdir=None, env: dict | None = None):
+                 workdir=None, env: dict | None = None, node_name: str = "ppo_trainer"):
     """Start ``nodes`` (a sim and a reward node, say) in each namespace, each namespace through its own
     `era launch`, with the trainer's seats already on the topics, so each graph's readiness check sees the
     trainer as its actor. Yields the RolloutEnvs; stops every graph on exit."""
     own_rclpy = not rclpy.ok()
     if own_rclpy:
         rclpy.init()
-    node = rclpy.create_node("ppo_trainer")
+    node = rclpy.create_node(node_name)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, daemon=True)
@@ -278,6 +290,9 @@ def environments(nodes: list[dict], namespaces: Sequence[str], context: ContextC
         except GraphError as exc:   # expected: the node that stopped answering is why we are here
             print(f"[rollout] {rollout_env.namespace}: the old graph ended badly: {str(exc).splitlines()[0]}",
                   flush=True)
+        waited = wait_until_gone(node, rollout_env.namespace)
+        print(f"[rollout] {rollout_env.namespace}: the old driver left the graph after {waited:.1f} s; relaunching",
+              flush=True)
         launch(rollout_env)
 
     try:

@@ -1,6 +1,7 @@
 """PPO rollouts through the real graph: two namespaces, each with a sim node and a reward node in their
 own processes, the trainer acting in both with one batched generate call per turn."""
 import os
+import time
 
 os.environ["HF_HUB_OFFLINE"] = "1"
 
@@ -46,7 +47,6 @@ def test_a_sim_node_killed_mid_rollout_costs_one_retry_and_no_half_episode(polic
     import re
     import signal
     import threading
-    import time
 
     nodes = [{"name": "sim_node", "executable": "era-sim-node", "parameters": {"suite": "low", "image_size": 56}},
              {"name": "reward_node", "executable": "era-reward-node"}]
@@ -72,3 +72,63 @@ def test_a_sim_node_killed_mid_rollout_costs_one_retry_and_no_half_episode(polic
     steps = {e.index: len(e.turns) for e in episodes}
     assert len(set(steps.values())) == 1            # every episode, the replayed one too, ran to its step limit
     assert all(t.reward_terms != (0.0, 0.0, 0.0) or t.reward == 0.0 for e in episodes for t in e.turns)
+
+
+class RecordedResponses:
+    """A policy that answers with the responses of a recorded expert episode, turn by turn, so a rollout
+    through the real graph succeeds without a trained model (token ids from the model's tokenizer)."""
+
+    def __init__(self, tokenizer, texts):
+        self.tokenizer, self.texts = tokenizer, list(texts)
+
+    def generate_batch(self, prompts, options):
+        from agent_node.policy import Generation
+
+        assert len(prompts) == 1
+        text = self.texts.pop(0)
+        ids = self.tokenizer(text, add_special_tokens=False)["input_ids"]
+        return [Generation(text=text, token_ids=ids, logprobs=[0.0] * len(ids), prompt_tokens=0)]
+
+
+def test_a_rollout_bag_is_epl_data_like_a_collected_one(policy, tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from trainer.collect import recording, wait_for_recorder
+    from trainer.datasets import build_prior, load_episodes
+    from trainer.sample import RAW
+
+    root = Path(__file__).resolve().parents[2]
+    collected = [e for e in load_episodes([root / "bags" / "sample_low"]) if e.episode_id.startswith("low-base-train-0-")]
+    assert len(collected) == 1 and collected[0].success
+    responses = [t.action.raw_text for t in collected[0].turns()]
+    nodes = [{"name": "sim_node", "executable": "era-sim-node", "parameters": {"suite": "low", "image_size": 56}},
+             {"name": "reward_node", "executable": "era-reward-node"}]
+    bag = tmp_path / "rollouts" / "rb0"
+    with environments(nodes, ["/rb0"], workdir=tmp_path) as envs:
+        with recording(bag, "/rb0"):
+            wait_for_recorder(envs[0].client)
+            [episode] = collect(RecordedResponses(policy.tokenizer, responses), envs, [EpisodeSpec("base", 0)],
+                                SamplingOptions(), turn_timeout=60)
+            time.sleep(1.0)   # the last reward reaches the recorder too
+    assert episode.success and len(episode.turns) == len(responses)
+
+    rolled = load_episodes([bag])
+    assert len(rolled) == 1 and rolled[0].success and rolled[0].complete
+    ours, theirs = build_prior(RAW, rolled), build_prior(RAW, collected)
+    assert [(s.user, s.response) for s in ours] == [(s.user, s.response) for s in theirs]
+
+    era = [sys.executable, "-m", "era_ros.cli"]
+    stats = subprocess.run([*era, "dataset", "stats", str(bag), "--json"], capture_output=True, text=True, timeout=120)
+    assert stats.returncode == 0, stats.stderr
+    raw = [r for r in json.loads(stats.stdout.strip().splitlines()[-1])["rows"] if r["prior"] == RAW]
+    assert raw == [dict(raw[0], traj=1, samples=len(responses))]
+    trained = subprocess.run([*era, "train", "epl", "--bags", str(bag.parent), "--model", policy.cfg.model,
+                              "--out", str(tmp_path / "epl"), "--curriculum", "raw", "--max-steps", "2",
+                              "--batch-size", "1", "--micro-batch-size", "1", "--no-progress", "--json"],
+                             capture_output=True, text=True, timeout=300)
+    assert trained.returncode == 0, trained.stdout[-2000:] + trained.stderr[-2000:]
+    result = json.loads(trained.stdout.strip().splitlines()[-1])
+    assert result["steps"] == 2 and result["samples"] == 2 and result["final_loss"] > 0
