@@ -90,8 +90,8 @@ def run_node(make_node: Callable[[], Node | list[Node]], args: list[str] | None,
     rclpy's own signal handlers are off: they shut the context down from another thread, which races
     with the executor taking a message (pybind11 then raises "Unable to convert call argument" in
     take_message). Ours run in the main thread: they note the stop and raise KeyboardInterrupt there,
-    which also cuts short a model load or a generation; spinning in SIGNAL_POLL_S slices lets an idle
-    node notice them.
+    which also cuts short a model load or a generation. Python drops an exception raised while a
+    ``__del__`` runs, so the spin loop, in SIGNAL_POLL_S slices, also checks the note.
     """
     argv = split_args(list(sys.argv[1:] if args is None else args), prog, description)
     stopping = []
@@ -110,7 +110,7 @@ def run_node(make_node: Callable[[], Node | list[Node]], args: list[str] | None,
         nodes = made if isinstance(made, list) else [made]
         for node in nodes:
             executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not stopping:   # the flag too: an interrupt raised inside a __del__ is swallowed
             executor.spin_once(timeout_sec=SIGNAL_POLL_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

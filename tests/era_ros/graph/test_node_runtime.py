@@ -98,6 +98,17 @@ def test_signal_while_busy_taking_messages_exits_zero(sig):
         assert code == 0 and "Traceback" not in out, f"after {delay} s:\n{out}"
 
 
+def test_a_signal_swallowed_by_a_finalizer_still_stops_the_node():
+    """Python drops an exception raised inside __del__ ("Exception ignored in ..."): the node must stop
+    on the signal anyway (once it printed that and spun on)."""
+    for delay in (0.1, 0.3, 0.5, 0.7):
+        proc = start("--ros-args", "-p", "busy_finalizers:=true")
+        wait_for(proc, "finalizing")
+        time.sleep(delay)
+        code, out = stop(proc)
+        assert code == 0, f"after {delay} s:\n{out}"
+
+
 def test_help_lists_ros_args():
     out = subprocess.run([*CMD, "--help"], cwd=ROOT, capture_output=True, text=True, timeout=30)
     assert out.returncode == 0 and "--ros-args" in out.stdout
