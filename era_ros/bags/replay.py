@@ -2,8 +2,8 @@
 
 Replay publishes a bag's raw messages again, with the QoS of the contract, optionally under another
 namespace, with the original timing, a rate factor, as fast as the subscribers acknowledge them, or in
-lock step with an agent: each observation waits for the agent's action on it before the next message
-goes out, as the simulator would, so a recorded episode drives an agent node whatever its speed.
+lock step with an agent: the next observation waits for the agent's action on the previous one, as the
+simulator would, so a recorded episode drives an agent node whatever its speed.
 """
 from __future__ import annotations
 
@@ -36,7 +36,9 @@ def replay(args) -> int:
     answer_topics: dict[int, str] = {}   # lockstep: observation connection -> the action topic answering it
 
     def wait_for_answer(raw, topic: str) -> None:
-        """Lock step: hold the next message until the agent acted on this observation."""
+        """Lock step: hold the next observation until the agent acted on this one. Only observations wait:
+        the task info of an episode may follow its first observation in the bag, and the agent needs it
+        to answer."""
         obs = deserialize_message(bytes(raw), message_class("era_msgs/msg/Observation"))
         if obs.done:
             return
@@ -68,7 +70,11 @@ def replay(args) -> int:
                     and time.monotonic() < deadline:
                 time.sleep(0.05)  # give late subscribers a chance before the first message goes out
             start_wall, start_bag = time.monotonic(), None
+            pending = None   # lockstep: the last observation sent, whose answer the next one waits for
             for conn, stamp, raw in reader.messages(connections=conns):
+                if conn.id in answer_topics and pending:
+                    wait_for_answer(*pending)
+                    pending = None
                 if args.mode == "timed":
                     start_bag = stamp if start_bag is None else start_bag
                     delay = start_wall + (stamp - start_bag) / 1e9 / args.rate - time.monotonic()
@@ -80,7 +86,9 @@ def replay(args) -> int:
                     pub.wait_for_all_acked(Duration(seconds=args.ack_timeout))
                 sent += 1
                 if conn.id in answer_topics:
-                    wait_for_answer(raw, answer_topics[conn.id])
+                    pending = (raw, answer_topics[conn.id])
+            if pending:
+                wait_for_answer(*pending)
     except BagError as exc:
         print(f"era replay: error: {exc}", file=sys.stderr)
         return 2
@@ -103,8 +111,8 @@ def register(subparsers) -> None:
     r.add_argument("--topics", nargs="+", help="only these topics (relative names, e.g. observation task_info)")
     r.add_argument("--mode", choices=["timed", "fast", "lockstep"], default="timed",
                    help="timed: original timing divided by --rate; fast: each message as soon as every "
-                        "subscriber acknowledged the previous one; lockstep: after each observation, wait "
-                        "for the agent's action on it (on the namespace's action topic)")
+                        "subscriber acknowledged the previous one; lockstep: each observation waits for "
+                        "the agent's action on the previous one (on the namespace's action topic)")
     r.add_argument("--rate", type=float, default=1.0, help="timed mode: speed factor (2 = twice as fast)")
     r.add_argument("--wait", type=float, default=10.0, help="seconds to wait for subscribers before starting")
     r.add_argument("--subscribers", type=int, default=1, help="subscribers each topic should have before starting")

@@ -31,7 +31,12 @@ def wait_for(proc, text, timeout=30.0):
 
 def stop(proc, sig=signal.SIGINT):
     proc.send_signal(sig)
-    out, _ = proc.communicate(timeout=20)
+    try:
+        out, _ = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:   # a node that ignored the signal must not outlive the test
+        proc.kill()
+        out, _ = proc.communicate()
+        raise AssertionError(f"the node ignored {signal.Signals(sig).name} for 20 s:\n{out}") from None
     return proc.returncode, out
 
 
