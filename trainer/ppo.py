@@ -59,6 +59,9 @@ class PPOConfig:
                 "rollout batch = environments)"})
     iterations: int = field(default=50, metadata={"help": "PPO iterations (the paper: 15 high level, 50 low level)"})
     first_index: int = field(default=0, metadata={"help": "index of the first training episode of each subset"})
+    train_episodes: int = field(default=0, metadata={
+        "help": "size of the training set: the iterations cycle through episodes first_index .. first_index+N-1 "
+                "(0: fresh episodes every iteration)"})
     image_size: int = field(default=112, metadata={"help": "camera image side (match the model's training)"})
     gamma: float = field(default=0.99, metadata={"help": "discount gamma"})
     lam: float = field(default=0.99, metadata={"help": "GAE lambda"})
@@ -125,11 +128,13 @@ def sim_nodes(cfg: PPOConfig) -> list[dict]:
 
 
 def episode_specs(cfg: PPOConfig, iteration: int, procs: Processes) -> list[EpisodeSpec]:
-    """Fresh training episodes every iteration, subsets in turn: iteration k takes the k-th block, and
-    each process every world-th episode of it."""
+    """Iteration k takes the k-th block of training episodes, subsets in turn, wrapping around a training
+    set of ``train_episodes`` if one is set; each process takes every world-th episode of the block."""
     n = cfg.episodes_per_iteration or cfg.envs * procs.world
-    start = cfg.first_index + iteration * n
-    specs = [EpisodeSpec(cfg.subsets[(start + i) % len(cfg.subsets)], start + i, "train", 0) for i in range(n)]
+    specs = []
+    for k in range(iteration * n, iteration * n + n):
+        index = cfg.first_index + (k % cfg.train_episodes if cfg.train_episodes else k)
+        specs.append(EpisodeSpec(cfg.subsets[(cfg.first_index + k) % len(cfg.subsets)], index, "train", 0))
     return specs[procs.rank::procs.world]
 
 
