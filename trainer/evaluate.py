@@ -2,7 +2,8 @@
 
 The model under test is loaded by `era-agent-node` in its own process, exactly as it would be deployed;
 the simulator and reward node run beside it, and the evaluation episodes are the fixed per-subset lists.
-Results are per subset, with the seen (base, complex, visual) and unseen (common, spatial) averages.
+Results are per subset, with the seen (base, complex, visual), unseen (common, spatial) and 5-subset
+averages where all of their subsets ran.
 """
 from __future__ import annotations
 
@@ -34,11 +35,17 @@ def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_si
             f"return={r.total_reward:+.1f} ({r.wall_s:.0f} s)"))
     per_subset = subset_summary(results)
     out = {"model": model or "untrained", "suite": suite, "split": split, "subsets": per_subset, "wall_s": time.monotonic() - start}
-    for average, group in (("seen", SEEN_SUBSETS), ("unseen", UNSEEN_SUBSETS)):
-        rates = [per_subset[s]["success_rate"] for s in group if s in per_subset]
-        if rates:
-            out[average] = sum(rates) / len(rates)
-    return out
+    return out | subset_averages(per_subset)
+
+
+AVERAGES = {"seen": SEEN_SUBSETS, "unseen": UNSEEN_SUBSETS, "avg": SUBSETS}
+
+
+def subset_averages(per_subset: dict[str, dict]) -> dict[str, float]:
+    """The paper's seen, unseen and 5-subset ("Avg") success rates: each the plain mean over its subsets,
+    and only where every one of them was evaluated, so a partial run is never read as the paper's column."""
+    return {name: sum(per_subset[s]["success_rate"] for s in group) / len(group)
+            for name, group in AVERAGES.items() if all(s in per_subset for s in group)}
 
 
 def run(args) -> int:
@@ -46,7 +53,7 @@ def run(args) -> int:
                       max_new_tokens=args.max_new_tokens, first_index=args.first_index, split=args.split)
     rows = [[s, v["episodes"], v["success"], f"{v['success_rate']:.0%}", v["mean_return"]]
             for s, v in result["subsets"].items()]
-    rows += [[f"({k} average)", "", "", f"{result[k]:.0%}", ""] for k in ("seen", "unseen") if k in result]
+    rows += [[f"({k} average)", "", "", f"{result[k]:.0%}", ""] for k in AVERAGES if k in result]
     report(f"Evaluation of {result['model']} ({args.suite} level, {args.split} episodes) through the graph, {result['wall_s']:.0f} s",
            ["subset", "episodes", "success", "rate", "mean return"], rows, result, args.json)
     if args.output:
@@ -56,7 +63,7 @@ def run(args) -> int:
 
 def register(subparsers) -> None:
     p = add_report_command(subparsers, "eval", run, "success per subset of an agent model, through the ROS graph",
-                           __doc__, "model, suite, split, wall_s, seen, unseen, "
+                           __doc__, "model, suite, split, wall_s, seen, unseen, avg, "
                            "subsets{name: {episodes, success, success_rate, mean_return}}.")
     p.add_argument("--model", default="", help="checkpoint folder (empty: the untrained embedded default)")
     p.add_argument("--suite", choices=["low", "high"], default="low", help="task level")
