@@ -1,4 +1,5 @@
-"""`era sim experts` (scripted-expert success per subset) and `era bench sim` (reset, action and render
+"""`era sim experts` (scripted-expert success per subset), `era sim plans` (the expert's plans of many
+training episodes, for the environment-anchored priors) and `era bench sim` (reset, action and render
 timings, or the in-process replay of recorded turns), printed with era_ros.cli.report so scripts can read
 the last JSON line."""
 from __future__ import annotations
@@ -12,11 +13,16 @@ from pathlib import Path
 from era_ros.agent_framework.reward import RewardTracker
 from era_ros.cli.report import add_report_command, report
 from era_ros.contract.driver import action_violation
-from era_ros.contract.messages import AgentAction
+from era_ros.contract.messages import HIGH, AgentAction
 from era_ros.contract.subsets import EVAL_EPISODES, SUBSETS
 from sim_node.suites import SUITES, make_simulator
 
 EXPERTS_DOC = "Every scripted expert through the simulator core, no ROS: the ceiling an agent is measured against."
+PLANS_DOC = ("The pool of the high-level environment-anchored priors (masked action modeling, action "
+             "sequence reordering), which the paper builds from the whole training set rather than from the "
+             "recorded demonstrations: one JSON line per training episode the expert solved, {episode_id, "
+             "subset, index, split, task_type, instruction, actions: [skill names]}. `era dataset stats "
+             "--plans FILE` and `era train epl --plans FILE` read it; a robot user's own planner can write it.")
 BENCH_DOC = ("Mean reset, step and render times of expert episodes; a step renders its observation once, so "
              "the action's own cost is the difference.")
 
@@ -87,6 +93,36 @@ def replay(path: str, as_json: bool) -> int:
     return 0
 
 
+def plans(args) -> int:
+    """The expert's plan of each of many training episodes, executed to make sure it succeeds. Only a reset
+    and the planner are needed (the image is never looked at), so thousands of plans take minutes."""
+    sim = make_simulator(HIGH, args.image_size)
+    written = failed = 0
+    start = time.perf_counter()
+    with Path(args.output).open("w") as out:
+        for index in range(args.first_index, args.first_index + args.episodes):
+            subset = args.subsets[index % len(args.subsets)]
+            info, obs = sim.reset(subset, index, "train", args.seed)
+            actions = []
+            while not obs.done:
+                step = sim.expert().action
+                actions.append(step.skill_name)
+                obs = sim.step(step)
+            if not obs.success:
+                failed += 1
+                continue
+            out.write(json.dumps({"episode_id": info.episode_id, "subset": subset, "index": index, "split": "train",
+                                  "task_type": info.task_type, "instruction": info.instruction,
+                                  "actions": actions}) + "\n")
+            written += 1
+    sim.close()
+    data = {"output": args.output, "plans": written, "failed": failed, "seconds": time.perf_counter() - start}
+    report(f"Expert plans of high-level training episodes {args.first_index}..{args.first_index + args.episodes - 1}"
+           f" in {data['seconds']:.0f} s -> {args.output}", ["plans", "expert failed (left out)"],
+           [[written, failed]], data, args.json)
+    return 0
+
+
 def bench(args) -> int:
     if args.replay:
         return replay(args.replay, args.json)
@@ -132,6 +168,14 @@ def register(subparsers) -> None:
     p.add_argument("--episodes", type=int, default=EVAL_EPISODES, help="episodes per subset (eval indices 0..N-1)")
     p.add_argument("--split", choices=("eval", "train"), default="eval")
     p.add_argument("--image-size", type=int, default=64, help="observation size (success does not depend on it)")
+    p = add_report_command(sub, "plans", plans, "expert task plans of high-level training episodes, as JSONL",
+                           PLANS_DOC, "output, plans, failed, seconds.")
+    p.add_argument("-o", "--output", required=True, help="JSONL file to write, one plan per line")
+    p.add_argument("--episodes", type=int, default=1000, help="training episodes to plan")
+    p.add_argument("--first-index", type=int, default=0, help="index of the first training episode")
+    p.add_argument("--subsets", nargs="+", choices=SUBSETS, default=["base"], help="subsets, taken in turn")
+    p.add_argument("--seed", type=int, default=0, help="training-episode seed (as `era collect` uses)")
+    p.add_argument("--image-size", type=int, default=16, help="observation size (the plan does not depend on it)")
 
 
 def register_bench(subparsers) -> None:
@@ -145,14 +189,14 @@ def register_bench(subparsers) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the verbs without the `era` umbrella: `python -m sim_node.cli experts ...` / `bench ...`."""
+    """Run the verbs without the `era` umbrella: `python -m sim_node.cli experts ...` / `plans ...` / `bench ...`."""
     parser = argparse.ArgumentParser(prog="python -m sim_node.cli")
     sub = parser.add_subparsers(dest="top", required=True)
     register(sub)
     bench_parser = sub.add_parser("bench").add_subparsers(dest="target", required=True)
     register_bench(bench_parser)
     argv = sys.argv[1:] if argv is None else argv
-    args = parser.parse_args(["sim", *argv] if argv and argv[0] == "experts" else argv)
+    args = parser.parse_args(["sim", *argv] if argv and argv[0] in ("experts", "plans") else argv)
     return int(args.func(args) or 0)
 
 

@@ -15,6 +15,7 @@ from era_ros.contract.messages import HIGH, LOW
 from era_ros.cli.report import add_report_command, report
 from trainer.datasets import PRIORS, build_prior, load_episodes
 from trainer.priors.env_anchored import SUBTYPES
+from trainer.priors.env_anchored import PlanFileError
 from trainer.priors.external import OPENO1, SPACETHINKER, ExternalDataError
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample
 
@@ -59,8 +60,8 @@ def run_stats(args) -> int:
     samples = []
     for name in PRIORS:
         try:
-            samples += build_prior(name, episodes, external=args.external or (), errors=errors)
-        except ExternalDataError as exc:
+            samples += build_prior(name, episodes, external=args.external or (), plans=args.plans or (), errors=errors)
+        except (ExternalDataError, PlanFileError) as exc:
             errors.append(str(exc))
     for e in errors:
         print(f"warning: {e}", file=sys.stderr)
@@ -81,4 +82,6 @@ def register(subparsers) -> None:
     s.add_argument("bags", nargs="+", help="bag folders, or folders holding bags")
     s.add_argument("--external", nargs="+", metavar="FILE",
                    help="local OpenO1-SFT / SpaceThinker files (JSONL, or parquet with pyarrow)")
+    s.add_argument("--plans", nargs="+", metavar="FILE", help="`era sim plans` JSONL files (high-level "
+                   "environment-anchored prior)")
     s.add_argument("--model", help="model folder whose tokenizer counts the tokens (default: approximate count)")

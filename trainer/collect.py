@@ -3,7 +3,8 @@
 Starts the simulator with its expert and the reward node (`era launch`), and `era record` on the same
 namespace, then runs the requested episodes; every observation, action, sim state and reward of every
 turn lands in the bag exactly as DDS delivered it. Episode boundaries are recoverable from the episode
-ids (era_ros.bags.reader groups by them). Prints expert success per subset.
+ids (era_ros.bags.reader groups by them). Prints expert success per subset. `--resets-only` records just
+the scene of each reset, without the expert: many fresh scenes for the grounding priors, cheaply.
 """
 from __future__ import annotations
 
@@ -52,15 +53,30 @@ def recording(out: Path, namespace: str, storage: str = "mcap"):
 
 
 def collect(suite: str, subsets: list[str], episodes: int, split: str, out: Path, image_size: int,
-            namespace: str = "/collect", storage: str = "mcap", first_index: int = 0, progress=print) -> dict:
-    nodes = [{"name": "sim_node", "executable": "era-expert-node",
-              "parameters": {"suite": suite, "image_size": image_size}},
-             {"name": "reward_node", "executable": "era-reward-node"}]
-    with recording(out, namespace, storage), running_graph(nodes, namespace) as client:
+            namespace: str = "/collect", storage: str = "mcap", first_index: int = 0, progress=print,
+            resets_only: bool = False) -> dict:
+    """Expert episodes, or with ``resets_only`` just the first observation and sim state of each episode
+    (a fresh scene and its object table, no expert): the pool of the low-level grounding priors."""
+    nodes = [{"name": "sim_node", "executable": "era-sim-node" if resets_only else "era-expert-node",
+              "parameters": {"suite": suite, "image_size": image_size}}]
+    if not resets_only:    # nothing is acted on or rewarded when the scenes are only reset
+        nodes.append({"name": "reward_node", "executable": "era-reward-node"})
+    with recording(out, namespace, storage), running_graph(nodes, namespace, driver_only=resets_only) as client:
         wait_for_recorder(client)
-        results = client.run_episodes(subsets, episodes, split, first_index, on_episode=lambda r: progress(
-            f"[collect] {suite}/{r.subset}/{split}/{r.index}: success={r.success} steps={r.steps}"))
-        time.sleep(1.0)  # the last rewards reach the recorder too
+        if resets_only:
+            scenes = 0
+            for subset in subsets:
+                for index in range(first_index, first_index + episodes):
+                    client.reset(subset, index, split)
+                    scenes += 1
+                    if scenes % 100 == 0:
+                        progress(f"[collect] {suite}: {scenes} scenes")
+        else:
+            results = client.run_episodes(subsets, episodes, split, first_index, on_episode=lambda r: progress(
+                f"[collect] {suite}/{r.subset}/{split}/{r.index}: success={r.success} steps={r.steps}"))
+        time.sleep(1.0)  # the last rewards (or the last scene) reach the recorder too
+    if resets_only:
+        return {"bag": str(out), "suite": suite, "split": split, "scenes": scenes}
     return {"bag": str(out), "suite": suite, "split": split, "subsets": subset_summary(results)}
 
 
@@ -71,8 +87,12 @@ def run(args) -> int:
         return 2
     start = time.monotonic()
     result = collect(args.suite, args.subsets, args.episodes, args.split, out, args.image_size,
-                     args.namespace, args.storage, args.first_index)
+                     args.namespace, args.storage, args.first_index, resets_only=args.resets_only)
     result["wall_s"] = time.monotonic() - start
+    if args.resets_only:
+        report(f"Scenes (resets only) through the graph -> {out} ({result['wall_s']:.0f} s)", ["scenes"],
+               [[result["scenes"]]], result, args.json)
+        return 0
     rows = [[s, v["episodes"], v["success"], f"{v['success_rate']:.0%}"] for s, v in result["subsets"].items()]
     report(f"Expert demonstrations through the graph -> {out} ({result['wall_s']:.0f} s)",
            ["subset", "episodes", "success", "rate"], rows, result, args.json)
@@ -81,7 +101,8 @@ def run(args) -> int:
 
 def register(subparsers) -> None:
     p = add_report_command(subparsers, "collect", run, "record scripted demonstrations through the ROS graph",
-                           __doc__, "bag, suite, split, wall_s, subsets{name: {episodes, success, success_rate, mean_return}}.")
+                           __doc__, "bag, suite, split, wall_s, subsets{name: {episodes, success, success_rate, mean_return}} "
+                           "(--resets-only: scenes instead of subsets).")
     p.add_argument("--suite", choices=["low", "high"], required=True, help="task level")
     p.add_argument("--subsets", nargs="+", default=["base", "complex", "visual"], help="subsets to collect")
     p.add_argument("--episodes", type=int, default=10, help="episodes per subset")
@@ -92,3 +113,5 @@ def register(subparsers) -> None:
     p.add_argument("--namespace", default="/collect", help="namespace of the collection graph")
     p.add_argument("--storage", choices=["mcap", "sqlite3"], default="mcap", help="bag storage plugin")
     p.add_argument("-o", "--output", help="bag folder (default bags/recordings/collect_<suite>_<time>)")
+    p.add_argument("--resets-only", action="store_true", help="record only each episode's first observation and "
+                   "sim state (no expert): fresh scenes for the low-level grounding priors")

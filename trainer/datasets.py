@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from era_ros.bags.reader import Episode, find_bags, read_bags
-from trainer.priors.env_anchored import EnvAnchoredConfig, build_env_anchored
+from trainer.priors.env_anchored import EnvAnchoredConfig, build_env_anchored, load_plans
 from trainer.priors.external import ExternalConfig, load_external
 from trainer.priors.raw import TrajectoryConfig, build_raw
 from trainer.priors.traj_aug import Annotator, build_traj_aug
@@ -34,18 +34,19 @@ def load_episodes(paths: Iterable[str | Path], errors: list[str] | None = None) 
 
 
 def build_prior(name: str, episodes: Iterable[Episode] = (), *, external: Sequence[str | Path] = (),
-                config: DatasetConfig | None = None, annotator: Annotator | None = None,
-                errors: list[str] | None = None) -> list[Sample]:
-    """The samples of prior ``name`` (one of PRIORS). Episodes feed the first three; ``external`` lists
-    the local files of the external-knowledge prior. ``annotator`` replaces the rule-based one of the
-    trajectory-augmented prior; skipped external rows are reported to ``errors``."""
+                plans: Sequence[str | Path] = (), config: DatasetConfig | None = None,
+                annotator: Annotator | None = None, errors: list[str] | None = None) -> list[Sample]:
+    """The samples of prior ``name`` (one of PRIORS). Episodes feed the first three; ``plans`` lists plan
+    files (`era sim plans`) of the environment-anchored prior, ``external`` the local files of the
+    external-knowledge prior. ``annotator`` replaces the rule-based one of the trajectory-augmented prior;
+    skipped external rows are reported to ``errors``."""
     config = config or DatasetConfig()
     if name == RAW:
         return build_raw(episodes, config.trajectory)
     if name == TRAJ_AUG:
         return build_traj_aug(episodes, config.trajectory, annotator)
     if name == ENV_ANCHORED:
-        return build_env_anchored(episodes, config.env_anchored)
+        return build_env_anchored(episodes, config.env_anchored, load_plans(plans))
     if name == EXTERNAL:
         return load_external(external, config.external, errors)
     raise ValueError(f"unknown prior {name!r} (one of {', '.join(PRIORS)})")

@@ -46,6 +46,8 @@ def add_epl_parser(subparsers) -> argparse.ArgumentParser:
                         "raw, traj_aug, env_anchored, external)")
     p.add_argument("--external", nargs="*", default=[], help="local OpenO1-SFT / SpaceThinker JSONL or parquet "
                    "files for the external-knowledge prior (with --bags)")
+    p.add_argument("--plans", nargs="*", default=[], help="`era sim plans` JSONL files: more task plans for the "
+                   "high-level environment-anchored prior (with --bags)")
     add_config_flags(p, EPLConfig)
     p.set_defaults(corpus=None)
     return p
@@ -107,7 +109,7 @@ def load_samples(path: str) -> dict:
     return data
 
 
-def samples_from_bags(bags: list[str], external: list[str], curriculum: str) -> dict:
+def samples_from_bags(bags: list[str], external: list[str], curriculum: str, plans: list[str] = ()) -> dict:
     """{prior: [Sample]} for every prior the curriculum's stages use, built from recorded episodes."""
     from trainer.datasets import build_prior, load_episodes
     from trainer.epl import resolve_curriculum
@@ -117,13 +119,14 @@ def samples_from_bags(bags: list[str], external: list[str], curriculum: str) -> 
     for e in errors:
         print(f"warning: {e}", file=sys.stderr)
     priors = {p for stage in resolve_curriculum(curriculum) for p in stage.priors}
-    return {p: build_prior(p, episodes, external=external) for p in sorted(priors)}
+    return {p: build_prior(p, episodes, external=external, plans=plans) for p in sorted(priors)}
 
 
 def _epl(args) -> int:
     from transformers.utils.logging import disable_progress_bar
 
     from trainer.epl import EPLConfig, train
+    from trainer.priors.env_anchored import PlanFileError
 
     disable_progress_bar()  # transformers' own bars (loading, saving shards) would interleave with ours
 
@@ -134,7 +137,12 @@ def _epl(args) -> int:
 
         data = {READING: reading_samples(args.samples, args.corpus_seed)}
     else:
-        data = load_samples(args.data) if args.data else samples_from_bags(args.bags, args.external, cfg.curriculum)
+        try:
+            data = load_samples(args.data) if args.data else samples_from_bags(args.bags, args.external,
+                                                                              cfg.curriculum, args.plans)
+        except PlanFileError as exc:
+            print(f"era train epl: error: {exc}", file=sys.stderr)
+            return 2
     result = train(cfg, data)
     if int(os.environ.get("RANK", "0")) != 0:
         return 0

@@ -78,14 +78,15 @@ class EpisodeClient:
         except Exception:  # shutdown while spinning
             pass
 
-    def wait_for_graph(self, timeout: float = 60.0, need_reward: bool = True) -> None:
-        """Block until the driver's reset service, an actor (agent, expert or trainer: whoever publishes
-        `action`) subscribed to `observation` and, if asked, a reward node subscribed to `sim_state` are
-        up; an actor still loading its model is waited for."""
+    def wait_for_graph(self, timeout: float = 60.0, need_reward: bool = True, need_actor: bool = True) -> None:
+        """Block until the driver's reset service and, if asked, an actor (agent, expert or trainer: whoever
+        publishes `action`) subscribed to `observation` and a reward node subscribed to `sim_state` are up;
+        an actor still loading its model is waited for."""
         deadline = time.monotonic() + timeout
         if not self.reset_client.wait_for_service(timeout_sec=timeout):
             raise EpisodeError(f"no reset service at {_join(self.namespace, topics.RESET)} after {timeout:.0f} s")
-        needed = [(topics.ACTION, topics.OBSERVATION)] + ([(topics.REWARD, topics.SIM_STATE)] if need_reward else [])
+        needed = ([(topics.ACTION, topics.OBSERVATION)] if need_actor else []) + \
+            ([(topics.REWARD, topics.SIM_STATE)] if need_reward else [])
         for publishes, reads in needed:
             while not self._a_node_publishes_and_reads(publishes, reads):
                 if time.monotonic() > deadline:

@@ -23,9 +23,10 @@ class GraphError(RuntimeError):
 
 @contextlib.contextmanager
 def running_graph(nodes: list[dict], namespace: str = "/env0", workdir: str | Path | None = None,
-                  timeout: float = 180.0, env: dict | None = None):
-    """Yield an EpisodeClient for `namespace` once reset service, actor and reward are up; stop all nodes
-    on exit and raise GraphError if the launcher or any node failed."""
+                  timeout: float = 180.0, env: dict | None = None, driver_only: bool = False):
+    """Yield an EpisodeClient for `namespace` once reset service, actor and reward are up (only the
+    driver's reset service with ``driver_only``); stop all nodes on exit and raise GraphError if the
+    launcher or any node failed."""
     workdir = Path(workdir or tempfile.mkdtemp(prefix="era-graph-"))
     workdir.mkdir(parents=True, exist_ok=True)
     graph = workdir / f"graph{namespace.replace('/', '_')}.yaml"
@@ -40,7 +41,7 @@ def running_graph(nodes: list[dict], namespace: str = "/env0", workdir: str | Pa
     client = EpisodeClient(namespace, node_name=f"episode_client{namespace.replace('/', '_')}")
     failure = None
     try:
-        client.wait_for_graph(timeout)
+        client.wait_for_graph(timeout, need_reward=not driver_only, need_actor=not driver_only)
         yield client
     finally:
         client.close()

@@ -20,7 +20,8 @@ from era_ros.agent_framework.visual_description import PREFIX
 from sim_node.expert_node import FIRST_STEP
 from trainer.cli import register
 from trainer.datasets import build_prior, load_episodes
-from trainer.priors.env_anchored import ABSOLUTE, COMBINED, MASK, MASKED_ACTION, RELATIVE, REORDERING
+from trainer.priors.env_anchored import (ABSOLUTE, COMBINED, MASK, MASKED_ACTION, RELATIVE, REORDERING, PlanFileError,
+                                        load_plans)
 from trainer.priors.external import OPENO1, SPACETHINKER, ExternalDataError, load_external
 from trainer.priors.traj_aug import PromptedAnnotator, TurnContext, augmentation_prompt
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG
@@ -217,6 +218,45 @@ def test_coordinate_grounding_answers_are_the_ground_truth(episodes):
         seen.add(kind)
         assert s.subtype == {"abs_coord": ABSOLUTE, "abs_object": ABSOLUTE, "relative": RELATIVE}.get(kind, COMBINED)
     assert seen == {"abs_coord", "abs_object", "relative", "combined_Yes", "combined_No"}
+
+
+def test_plan_files_widen_the_masked_action_pool_beyond_the_demonstrations(episodes, tmp_path):
+    demo = [t.action.skill_name for t in episodes[HIGH][0].turns()]
+    plans = tmp_path / "plans.jsonl"
+    rows = [{"episode_id": "p0", "instruction": "Put a washed apple in the fridge.",
+             "actions": ["find a Apple", "pick up the Apple", "find a Fridge", "put down the object in hand"]},
+            {"episode_id": "p1", "instruction": episodes[HIGH][0].task.instruction, "actions": demo}]  # a repeat
+    plans.write_text("\n".join(json.dumps(r) for r in rows) + "\n")
+    alone = build_prior(ENV_ANCHORED, episodes[HIGH])
+    both = build_prior(ENV_ANCHORED, episodes[HIGH], plans=[plans])
+    added = [s for s in both if s.episode_id == "p0"]
+    assert len(both) == len(alone) + len(added) and not any(s.episode_id == "p1" for s in both)
+    assert [s.subtype for s in added] == [MASKED_ACTION] * 4 + [REORDERING]
+    assert added[2].response.endswith('the missing action is "find a Fridge". The complete and correct sequence '
+                                      f'is: {json.dumps(rows[0]["actions"])}.')
+
+
+@pytest.mark.parametrize("line, why", [
+    ('{"episode_id": "x", "instruction": "Do it."}', "missing field 'actions'"),
+    ('{"episode_id": "x", "instruction": "Do it.", "actions": []}', "non-empty list of skill names"),
+    ('{"episode_id": "x", "instruction": "Do it.", "actions": ["find a Mug", 3]}', "non-empty list of skill names"),
+    ("not json", "Expecting value"),
+])
+def test_a_malformed_plan_line_is_refused_naming_file_and_line(tmp_path, line, why):
+    path = tmp_path / "plans.jsonl"
+    path.write_text('{"episode_id": "ok", "instruction": "Do it.", "actions": ["find a Mug"]}\n' + line + "\n")
+    with pytest.raises(PlanFileError, match=re.escape(f"{path}:2: not a plan (") + ".*" + re.escape(why)):
+        load_plans([path])
+
+
+def test_grounding_keeps_the_papers_ratio_of_question_types(episodes):
+    samples = build_prior(ENV_ANCHORED, episodes[LOW])
+    counts = [sum(s.subtype == kind for s in samples) for kind in (ABSOLUTE, RELATIVE, COMBINED)]
+    assert counts[2] == 2 * counts[0]                          # 8,888 = 2 x 4,444
+    assert abs(counts[1] / counts[0] - 2000 / 4444) < 2 / counts[0]
+    # a frame's questions keep their order after the subsampling
+    mine = [s for s in samples if s.episode_id == episodes[LOW][0].episode_id]
+    assert [s.step for s in mine] == sorted(s.step for s in mine)
 
 
 def _png_b64() -> str:

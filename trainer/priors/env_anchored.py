@@ -1,20 +1,28 @@
 """Environment-anchored priors: supervision from the same environment that is not the trajectory itself.
 
-High level (EB-ALFRED): masked action modeling and action sequence reordering over the expert's recorded
-action sequences, each with a reasoning trace. The paper had GPT-4o write the traces; here they are
-derived by rules from the sequence (what each skill needs and does, given what the robot holds and has
-found so far), so the trace never contradicts the action space.
+The paper builds them from the whole training set, a pool several times larger than the recorded
+trajectories, and that is their point: they teach the environment, not the demonstrated layouts. So they
+read their own sources besides the demonstration bags: task plans of many training episodes
+(`era sim plans`, JSONL) at the high level, and bags of freshly reset scenes (`era collect --resets-only`)
+at the low level.
 
-Low level (EB-Manipulation): absolute, relative and combined coordinate grounding questions on recorded
-camera frames, answered from the simulator's ground truth (grid coordinates, left-to-right order, the
-rule-based colour/shape label of the visual description). Question and answer strings are the paper's.
+High level (EB-ALFRED): masked action modeling and action sequence reordering over solved action
+sequences, each with a reasoning trace. The paper had GPT-4o write the traces; here they are derived by
+rules from the sequence (what each skill needs and does, given what the robot holds and has found so
+far), so the trace never contradicts the action space.
+
+Low level (EB-Manipulation): absolute, relative and combined coordinate grounding questions on camera
+frames, answered from the simulator's ground truth (grid coordinates, left-to-right order, the rule-based
+colour/shape label of the visual description), subsampled to the paper's 4,444 : 2,000 : 8,888. Question
+and answer strings are the paper's.
 """
 from __future__ import annotations
 
 import json
 import random
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from era_ros.bags.reader import Episode
 from era_ros.contract.action_space import parse_skill_name
@@ -41,6 +49,47 @@ class EnvAnchoredConfig:
     reorderings_per_sequence: int = field(default=1, metadata={"help": "shuffled copies of each action sequence"})
     distinct_scenes_only: bool = field(default=True, metadata={
         "help": "grounding: skip a frame whose objects and coordinates equal the previous frame's of the episode"})
+    grounding_ratio: tuple[int, ...] = field(default=(4444, 2000, 8888), metadata={
+        "help": "absolute : relative : combined grounding samples (the paper's counts); the questions are "
+                "subsampled to it, keeping as many as the scarcest type allows (empty: keep every question)"})
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A solved task: its instruction and the skill names that solved it, from a demonstration or a plan file."""
+
+    episode_id: str
+    instruction: str
+    actions: tuple[str, ...]
+
+
+class PlanFileError(ValueError):
+    """A plan file that cannot be read; the message names the file and line."""
+
+
+def load_plans(paths: Sequence[str | Path]) -> list[Plan]:
+    """The plans of `era sim plans` JSONL files. A malformed line stops the build, naming file and line:
+    a plan with a wrong action would teach a wrong plan."""
+    plans = []
+    for path in paths:
+        try:
+            lines = Path(path).read_text().splitlines()
+        except OSError as exc:
+            raise PlanFileError(f"{path}: cannot read the plan file ({exc.strerror})") from exc
+        for number, line in enumerate(lines, start=1):
+            if not line.strip():
+                continue
+            try:
+                row = json.loads(line)
+                actions = row["actions"]
+                if not (isinstance(row["instruction"], str) and isinstance(actions, list) and actions
+                        and all(isinstance(a, str) and a for a in actions)):
+                    raise ValueError("needs an instruction string and a non-empty list of skill names")
+                plans.append(Plan(str(row["episode_id"]), row["instruction"], tuple(actions)))
+            except (ValueError, KeyError, TypeError) as exc:
+                why = f"missing field {exc}" if isinstance(exc, KeyError) else str(exc)
+                raise PlanFileError(f"{path}:{number}: not a plan ({why})") from exc
+    return plans
 
 
 # ---------------------------------------------------------------------------------------------- high level
@@ -135,16 +184,13 @@ def reordering_sample(instruction: str, actions: list[str], shuffled: list[str])
     return prompt, response
 
 
-def _high_level(episode: Episode, config: EnvAnchoredConfig, rng: random.Random) -> list[Sample]:
-    actions = expert_sequence(episode)
-    if not actions:
-        return []
-    instruction = episode.task.instruction
+def _high_level(plan: Plan, config: EnvAnchoredConfig, rng: random.Random) -> list[Sample]:
+    actions, instruction = list(plan.actions), plan.instruction
     out = []
 
     def sample(subtype: str, pair: tuple[str, str]) -> Sample:
         return Sample(prior=ENV_ANCHORED, system="", user=pair[0], image=None, response=pair[1],
-                      subtype=subtype, level=HIGH, episode_id=episode.episode_id)
+                      subtype=subtype, level=HIGH, episode_id=plan.episode_id)
 
     positions = list(range(len(actions)))
     if config.masks_per_sequence:
@@ -207,12 +253,31 @@ def _low_level(episode: Episode, config: EnvAnchoredConfig, rng: random.Random) 
     return out
 
 
-def build_env_anchored(episodes: Iterable[Episode], config: EnvAnchoredConfig | None = None) -> list[Sample]:
+def to_ratio(samples: list[Sample], ratio: Sequence[int], rng: random.Random) -> list[Sample]:
+    """The grounding samples subsampled to absolute : relative : combined = ratio, in their order."""
+    if not ratio:
+        return samples
+    groups = {kind: [i for i, s in enumerate(samples) if s.subtype == kind] for kind in SUBTYPES[LOW]}
+    scale = min(len(groups[kind]) / r for kind, r in zip(SUBTYPES[LOW], ratio))
+    keep = set()
+    for kind, r in zip(SUBTYPES[LOW], ratio):
+        keep.update(rng.sample(groups[kind], int(scale * r)))
+    return [s for i, s in enumerate(samples) if i in keep]
+
+
+def build_env_anchored(episodes: Iterable[Episode], config: EnvAnchoredConfig | None = None,
+                       plans: Sequence[Plan] = ()) -> list[Sample]:
+    """Masked-action and reordering samples from the high-level episodes' solved sequences and from
+    ``plans`` (a sequence already seen is not repeated); grounding samples from every low-level frame."""
     config = config or EnvAnchoredConfig()
-    samples = []
-    for ep in episodes:
-        if ep.task is None:
-            continue
-        rng = random.Random(f"{config.seed}/{ep.episode_id}")
-        samples += (_high_level if ep.task.level == HIGH else _low_level)(ep, config, rng)
-    return samples
+    episodes = [ep for ep in episodes if ep.task is not None]
+    solved = [Plan(ep.episode_id, ep.task.instruction, tuple(expert_sequence(ep)))
+              for ep in episodes if ep.task.level == HIGH]
+    samples, seen = [], set()
+    for plan in solved + list(plans):
+        if plan.actions and (plan.instruction, plan.actions) not in seen:
+            seen.add((plan.instruction, plan.actions))
+            samples += _high_level(plan, config, random.Random(f"{config.seed}/{plan.episode_id}"))
+    grounding = [s for ep in episodes if ep.task.level == LOW
+                 for s in _low_level(ep, config, random.Random(f"{config.seed}/{ep.episode_id}"))]
+    return samples + to_ratio(grounding, config.grounding_ratio, random.Random(f"{config.seed}/ratio"))
