@@ -75,10 +75,14 @@ class HighLevelSim(Simulator):
         state.visual_description = self.describe()
 
     def describe(self) -> str:
-        """A ground-truth sentence of what the robot faces (the paper's ALFRED descriptions are free text)."""
+        """A ground-truth sentence of what the robot's camera shows (the paper's ALFRED descriptions are free
+        text): the place, whether it is open, the objects in view and the hand; what lies in a closed
+        receptacle is out of sight and not named."""
         s = self.scene
         where = s.robot_place or "the middle of the room"
-        here = [t.name for t in s.things.values() if t.pickable and t.name != s.held and s.place_of(t) == s.robot_place]
+        closed = [f for f in s.things.values() if f.openable and not s.joint_is_open(f)]
+        here = [t.name for t in s.things.values() if t.pickable and t.name != s.held and s.place_of(t) == s.robot_place
+                and not any(s.inside(t, f) for f in closed)]
         parts = [f"The robot is at {where}."]
         if s.robot_place and s.things[s.robot_place].openable:
             parts.append(f"{where} is {'open' if s.joint_is_open(s.things[where]) else 'closed'}.")

@@ -54,3 +54,24 @@ def test_structurally_bad_actions_never_crash(high_sim):
         obs = high_sim.step(action)
         assert not obs.last_action_valid and obs.feedback.startswith("Last action is invalid.")
     assert physics_digest(high_sim) == before and high_sim.step_count == 3
+
+
+def test_the_description_names_only_what_is_in_view(high_sim):
+    """What lies in a closed receptacle is out of the camera's sight, so the description (the visual
+    description of the trajectory-augmented thoughts) must not name it; once opened, it does."""
+    hidden_then_shown = False
+    for index in range(6):
+        info, obs = high_sim.reset("base", index, "train")
+        while not obs.done:
+            s = high_sim.scene
+            named = high_sim.describe().partition("It can reach ")[2].partition(".")[0].split(", ")
+            enclosed = {t.name for t in s.things.values() if t.pickable and any(
+                f.openable and not s.joint_is_open(f) and s.inside(t, f) for f in s.things.values())}
+            assert not enclosed & set(named), high_sim.describe()
+            hidden_before = enclosed & {t.name for t in s.things.values() if s.place_of(t) == s.robot_place}
+            action = high_sim.expert().action
+            obs = high_sim.step(action)
+            if hidden_before and action.skill_name.startswith("open the"):
+                hidden_then_shown |= bool(hidden_before & set(high_sim.describe().partition("It can reach ")[2]
+                                                              .partition(".")[0].split(", ")))
+    assert hidden_then_shown

@@ -110,7 +110,26 @@ def test_trajectory_augmented_fields(episodes, level):
                 prev = _AUG.fullmatch(samples[ep.episode_id][i - 1].response).groups()
                 assert history[0]["thinking"] == (f"visual_description: {prev[0]} reasoning_and_reflection: "
                                                   f"{prev[1]} language_plan: {prev[2]}")
-            assert ("Still to achieve" in reflection) == (not all(t.state.subgoals_satisfied))
+            assert not any(goal in s.response for goal in t.state.subgoals)   # no PDDL predicate in a thought
+
+
+def test_thoughts_use_only_what_the_agent_could_know(episodes):
+    """The paper's annotator sees the instruction, the image, the action history and the current action.
+    Ground truth only the simulator has (subgoals, target objects, the held object) is overwritten with
+    other values: not one thought may change."""
+    import copy
+    import dataclasses
+
+    for level in (LOW, HIGH):
+        altered = copy.deepcopy(episodes[level])
+        for ep in altered:
+            for step, state in ep.states.items():
+                ep.states[step] = dataclasses.replace(state, subgoals=["secretPredicate(a, b)"],
+                                                      subgoals_satisfied=[step % 2 == 0], target_objects=["secret_1"],
+                                                      held_object="SecretThing")
+        before = [x.response for x in build_prior(TRAJ_AUG, episodes[level])]
+        after = [x.response for x in build_prior(TRAJ_AUG, altered)]
+        assert after == before and not any("ecret" in r for r in after)
 
 
 def test_reflection_cites_the_reason_of_an_invalid_action():

@@ -1,11 +1,16 @@
 """Trajectory-augmented priors: the expert's trajectories with a structured thought at every step.
 
-The paper prompts GPT-4o for z_t = (visual description, reflection, step-level plan) and, for low-level
-control, replaces the visual description by a rule-based one from simulator ground truth because GPT-4o's
-was inaccurate. Our default annotator goes one step further and derives all three fields by rules from
-the recorded ground truth and feedback, so the dataset needs no external model and every statement in it
-is true of the scene. The Annotator protocol is the seam where a stronger model can be plugged in without
-touching the builder; PromptedAnnotator does that with the paper's augmentation prompt.
+The paper prompts GPT-4o for z_t = (visual description, reflection, step-level plan) with the
+instruction, the current image, the action history and the current action (and the episode's plan), and
+for low-level control replaces the visual description by a rule-based one from simulator ground truth
+because GPT-4o's was inaccurate. Our default annotator derives all three fields by rules, and from those
+inputs only: a thought that cites what the agent could not know (the task's PDDL subgoals, which objects
+the checker counts as targets, what the simulator says is held) teaches the model to state facts it will
+never have when deployed. What is held follows from the action history and its feedback; the visual
+description is rule-based at both levels (the object table at the low level as in the paper, the view of
+the robot's place at the high level, in place of GPT-4o looking at the image). The Annotator protocol is
+the seam where a stronger model can be plugged in without touching the builder; PromptedAnnotator does
+that with the paper's augmentation prompt.
 """
 from __future__ import annotations
 
@@ -18,7 +23,7 @@ from typing import Protocol
 
 import numpy as np
 
-from era_ros.contract.action_space import GRIPPER_CLOSED, GRIPPER_OPEN
+from era_ros.contract.action_space import GRIPPER_CLOSED, GRIPPER_OPEN, parse_skill_name
 from era_ros.bags.reader import Episode, RecordedTurn
 from era_ros.contract.messages import LOW, AgentAction, ObjectState, TaskInfo
 from era_ros.agent_framework.response import ThoughtFields, format_response, format_thought
@@ -55,6 +60,35 @@ class TurnContext:
         """The expert's plan from this turn on: the actions the episode actually went on to execute."""
         return [t.action for t in self.turns[self.index:]]
 
+    def executed(self) -> list[tuple[RecordedTurn, bool]]:
+        """The action history: each earlier turn and whether its action was carried out (the feedback the
+        agent got on the next observation)."""
+        return [(t, self.turns[k + 1].observation.last_action_valid) for k, t in enumerate(self.turns[:self.index])]
+
+    def held(self) -> str:
+        """What the agent holds by its own history: the object of the last pick-up (high level) or grasp
+        (low level: the object nearest the closing keypoint, in that turn's scene) that succeeded and was
+        not put down or released since; '' for nothing."""
+        held = ""
+        for turn, ok in self.executed():
+            if not ok:
+                continue
+            if self.task.level == LOW:
+                gripper = int(turn.action.vector[6])
+                if gripper == GRIPPER_CLOSED and not held:
+                    x, y = turn.action.vector[:2]
+                    near = _nearest(left_to_right(turn.state.objects_left_to_right) if turn.state else [], x, y, None)
+                    held = near.name if near else ""
+                elif gripper == GRIPPER_OPEN:
+                    held = ""
+            else:
+                verb, obj = parse_skill_name(turn.action.skill_name) or ("", "")
+                if verb == "pick up":
+                    held = obj
+                elif verb in ("put down", "drop"):
+                    held = ""
+        return held
+
 
 class Annotator(Protocol):
     def annotate(self, context: TurnContext) -> ThoughtFields:
@@ -72,10 +106,6 @@ def _nearest(objects: list[ObjectState], x: float, y: float, exclude: ObjectStat
     if best is None or math.hypot(best.grid[0] - x, best.grid[1] - y) > NEAR_GRID:
         return None
     return best
-
-
-def _grid(o: ObjectState) -> str:
-    return "[" + ", ".join(str(int(v)) for v in o.grid) + "]"
 
 
 def low_level_steps(actions: list[AgentAction], objects: list[ObjectState], held_name: str,
@@ -134,9 +164,9 @@ class RuleAnnotator:
     def _steps(self, context: TurnContext) -> list[str]:
         if context.task.level != LOW:
             return [_sentence_case(a.skill_name) for a in context.remaining]
-        state, prev = context.turn.state, context.previous
+        prev = context.previous
         gripper = int(prev.action.vector[6]) if prev else GRIPPER_OPEN
-        return low_level_steps(context.remaining, _objects(context), state.held_object if state else "", gripper)
+        return low_level_steps(context.remaining, _objects(context), context.held(), gripper)
 
     def language_plan(self, context: TurnContext) -> str:
         steps = self._steps(context)
@@ -145,7 +175,7 @@ class RuleAnnotator:
         return " ".join(f"{i}. {s}." for i, s in enumerate(steps, start=1))
 
     def reasoning_and_reflection(self, context: TurnContext) -> str:
-        turn, prev, state = context.turn, context.previous, context.turn.state
+        turn, prev = context.turn, context.previous
         parts = []
         if prev is None:
             parts.append(f"This is the first step of the task: {context.task.instruction}")
@@ -157,25 +187,14 @@ class RuleAnnotator:
                 reason = _INVALID.sub("", turn.observation.feedback).strip().rstrip(".")
                 parts.append(f"The last action {last} was invalid: {reason or 'the environment refused it'}. "
                              "The plan has to account for this.")
-            invalid = sum(not t.observation.last_action_valid for t in context.turns[1:context.index + 1])
+            invalid = sum(not ok for _, ok in context.executed())
             parts.append(f"{_count(context.index, 'action')} executed so far, {invalid} of them invalid.")
-        objects = _objects(context)
-        if context.task.level == LOW and state is not None:
-            by_name = {o.name: o for o in objects}
-            named = [by_name[n] for n in state.target_objects if n in by_name]
-            if named:
-                parts.append("The task involves " + " and ".join(f"the {label(o)} at {_grid(o)}" for o in named) + ".")
-            held = next((o for o in objects if o.name == state.held_object), None)
-            parts.append(f"The gripper holds the {label(held)}." if held else "The gripper holds nothing.")
-        elif state is not None:
-            parts.append(f"I am holding the {state.held_object}." if state.held_object else "My hand is empty.")
-        if state is not None and state.subgoals_satisfied:
-            done = [g for g, ok in zip(state.subgoals, state.subgoals_satisfied) if ok]
-            todo = [g for g, ok in zip(state.subgoals, state.subgoals_satisfied) if not ok]
-            if done:
-                parts.append("Already achieved: " + ", ".join(done) + ".")
-            if todo:
-                parts.append("Still to achieve: " + ", ".join(todo) + ".")
+        held = context.held()
+        if context.task.level == LOW:
+            thing = next((o for o in _objects(context) if o.name == held), None)
+            parts.append(f"The gripper holds the {label(thing)}." if thing else "The gripper holds nothing.")
+        else:
+            parts.append(f"I am holding the {held}." if held else "My hand is empty.")
         steps = self._steps(context)
         if steps:
             first = steps[0][:1].lower() + steps[0][1:]
