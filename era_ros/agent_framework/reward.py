@@ -26,7 +26,8 @@ class RewardConfig:
     high_success: float = field(default=4.0, metadata={"help": "r_success when a high-level task succeeds"})
     low_success: float = field(default=3.0, metadata={"help": "r_success when a low-level task succeeds"})
     subgoal_bonus: float = field(default=1.0, metadata={
-        "help": "r_subgoal per newly satisfied subgoal (high) or newly approached target object (low)"})
+        "help": "r_subgoal per newly satisfied subgoal (high), or for a newly approached target object, at "
+                "most one per turn (low)"})
     approach_distance: float = field(default=0.2, metadata={
         "help": "metres; a target object counts as approached when the end effector is this close or closer"})
     invalid_action_penalty: float = field(default=-0.5, metadata={
@@ -111,21 +112,17 @@ class RewardTracker:
             notes.append("no target objects from the driver: subgoal term skipped")
             return 0.0
         positions = {o.name: o.position for o in cur.objects_left_to_right}
-        new = []
-        for name in cur.target_objects:
+        for name in cur.target_objects:   # the paper's pseudocode: the first new target counts, then return
             if name in self.approached:
                 continue
             if name not in positions:
                 notes.append(f"target {name!r} not among the reported objects")
                 continue
             if math.dist(cur.gripper_position, positions[name]) <= self.config.approach_distance:
-                new.append(name)
-        if not new:
-            return 0.0
-        self.approached.update(new)
-        value = self.config.subgoal_bonus * len(new)
-        notes.append(f"subgoal {value:+g} (approached: {', '.join(new)})")
-        return value
+                self.approached.add(name)
+                notes.append(f"subgoal {self.config.subgoal_bonus:+g} (approached: {name})")
+                return self.config.subgoal_bonus
+        return 0.0
 
     def _grounding(self, prev: SimState, action: AgentAction, notes: list[str]) -> float:
         objects = prev.objects_left_to_right
@@ -135,8 +132,9 @@ class RewardTracker:
         if any(not o.type or not o.color for o in objects):
             notes.append("ground truth lacks a type or colour: behavior term skipped")
             return 0.0
-        # An unusable output counts as an unparsable description (q_t = 0), so it never earns the bonus.
-        q = description_match_ratio(action.visual_description, objects) if action.parse_ok else 0.0
+        # Judged from the thought even when the action part is unusable, as the paper computes q_t from
+        # the visual description alone; no thought at all is an unparsable description, q_t = 0.
+        q = description_match_ratio(action.visual_description, objects)
         if q > self.config.good_ratio:
             value = self.config.description_bonus
         elif q < self.config.poor_ratio:

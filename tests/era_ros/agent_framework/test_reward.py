@@ -103,8 +103,8 @@ LOW_EPISODE = [
     # |gripper - red container| = 0.13: +1; only the star right, q = 0.25 is not < 0.25: 0
     (action(3, description="a red star, a red cube, a red container and a blue container"),
      low_state(4, (0.50, 0.30, 0.75)), 0, 1, 0),
-    # unusable output counts as q = 0 even with a correct description: -0.5; success: +3
-    (action(4, parse_ok=False, description=CORRECT), low_state(5, (0.50, 0.30, 0.70), success=True), 3, 0, -0.5),
+    # the action part is unusable but the thought's description is right: q = 1 still earns +0.5; success: +3
+    (action(4, parse_ok=False, description=CORRECT), low_state(5, (0.50, 0.30, 0.70), success=True), 3, 0, 0.5),
 ]
 
 
@@ -114,18 +114,23 @@ def test_low_level_episode_matches_the_hand_computation():
     tracker.reset(initial)
     rewards = play(tracker, initial, LOW_EPISODE)
     assert [(r.success, r.subgoal, r.behavior) for r in rewards] == [tuple(row[2:]) for row in LOW_EPISODE]
-    assert [r.total for r in rewards] == [1.5, -0.5, 0, 1, 2.5]
+    assert [r.total for r in rewards] == [1.5, -0.5, 0, 1, 3.5]
     assert "no gripper pose" in rewards[2].detail
     assert "q_t = 0.75" in rewards[2].detail and "q_t = 0.25" in rewards[3].detail
 
 
-def test_each_target_reached_in_the_same_turn_counts():
+def test_two_targets_reached_in_one_turn_pay_one_now_and_one_next_turn():
+    """The paper's pseudocode marks the first newly approached target and returns: at most +1 a turn."""
     near_both = [replace(o, position=(0.1, 0.0, 0.7)) for o in OBJECTS]
     tracker = RewardTracker(RewardConfig(use_behavior=False))
     initial = low_state(0, (0.3, 0.0, 1.2))
     tracker.reset(initial)
-    reward = tracker.step(initial, replace(low_state(1, (0.1, 0.0, 0.75)), objects_left_to_right=near_both), action(0))
-    assert reward.subgoal == 2
+    there = replace(low_state(1, (0.1, 0.0, 0.75)), objects_left_to_right=near_both)
+    first = tracker.step(initial, there, action(0))
+    second = tracker.step(there, replace(there, step=2), action(1))
+    third = tracker.step(there, replace(there, step=3), action(2))
+    assert (first.subgoal, second.subgoal, third.subgoal) == (1, 1, 0)
+    assert "approached: star" in first.detail and "approached: container_red" in second.detail
 
 
 def test_grounding_is_judged_against_the_observed_state():
