@@ -54,11 +54,13 @@ def recording(out: Path, namespace: str, storage: str = "mcap"):
 
 def collect(suite: str, subsets: list[str], episodes: int, split: str, out: Path, image_size: int,
             namespace: str = "/collect", storage: str = "mcap", first_index: int = 0, progress=print,
-            resets_only: bool = False) -> dict:
-    """Expert episodes, or with ``resets_only`` just the first observation and sim state of each episode
-    (a fresh scene and its object table, no expert): the pool of the low-level grounding priors."""
+            resets_only: bool = False, mistake_rate: float = 0.0) -> dict:
+    """Expert episodes (with refused mistakes and their repair at ``mistake_rate``), or with
+    ``resets_only`` just the first observation and sim state of each episode (a fresh scene and its object
+    table, no expert): the pool of the low-level grounding priors."""
+    parameters = {"suite": suite, "image_size": image_size} | ({"mistake_rate": mistake_rate} if mistake_rate else {})
     nodes = [{"name": "sim_node", "executable": "era-sim-node" if resets_only else "era-expert-node",
-              "parameters": {"suite": suite, "image_size": image_size}}]
+              "parameters": parameters}]
     if not resets_only:    # nothing is acted on or rewarded when the scenes are only reset
         nodes.append({"name": "reward_node", "executable": "era-reward-node"})
     with recording(out, namespace, storage), running_graph(nodes, namespace, driver_only=resets_only) as client:
@@ -87,7 +89,8 @@ def run(args) -> int:
         return 2
     start = time.monotonic()
     result = collect(args.suite, args.subsets, args.episodes, args.split, out, args.image_size,
-                     args.namespace, args.storage, args.first_index, resets_only=args.resets_only)
+                     args.namespace, args.storage, args.first_index, resets_only=args.resets_only,
+                     mistake_rate=args.mistake_rate)
     result["wall_s"] = time.monotonic() - start
     if args.resets_only:
         report(f"Scenes (resets only) through the graph -> {out} ({result['wall_s']:.0f} s)", ["scenes"],
@@ -113,5 +116,7 @@ def register(subparsers) -> None:
     p.add_argument("--namespace", default="/collect", help="namespace of the collection graph")
     p.add_argument("--storage", choices=["mcap", "sqlite3"], default="mcap", help="bag storage plugin")
     p.add_argument("-o", "--output", help="bag folder (default bags/recordings/collect_<suite>_<time>)")
+    p.add_argument("--mistake-rate", type=float, default=0.0, help="chance per turn that the expert makes a "
+                   "mistake the simulator refuses, then repairs it (demonstrations of reflection on an error)")
     p.add_argument("--resets-only", action="store_true", help="record only each episode's first observation and "
                    "sim state (no expert): fresh scenes for the low-level grounding priors")

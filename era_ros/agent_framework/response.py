@@ -116,6 +116,16 @@ def format_vector_action(vector: Sequence[float]) -> str:
     return "[" + ", ".join(str(int(v)) for v in values) + "]"
 
 
+def format_action(action: AgentAction) -> str:
+    """An action as the model writes it, rebuilt from its fields (not from its raw text, which may hold an
+    action the driver refused to parse); '' for an action without a kind."""
+    if action.kind == KIND_SKILL:
+        return format_skill_action(action.skill_id, action.skill_name)
+    if action.kind == KIND_VECTOR:
+        return format_vector_action(action.vector)
+    return ""
+
+
 def format_response(thought: str, action_text: str) -> str:
     return f"{THINK_START}{thought}{THINK_END}{ACTION_START}{action_text}{ACTION_END}"
 

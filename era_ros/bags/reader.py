@@ -32,6 +32,7 @@ class RecordedTurn:
     action: AgentAction | None
     reward: Reward | None
     feedback: str            # the environment's answer to this turn's action ("" if the episode ended before)
+    carried_out: bool = False  # the environment executed this turn's action (the next observation says so)
 
 
 @dataclass
@@ -64,7 +65,7 @@ class Episode:
                 break
             nxt = self.observations.get(step + 1)
             out.append(RecordedTurn(obs, self.states.get(step), self.actions.get(step), self.rewards.get(step),
-                            nxt.feedback if nxt else ""))
+                                    nxt.feedback if nxt else "", bool(nxt and nxt.last_action_valid)))
         return out
 
 

@@ -19,7 +19,8 @@ from era_ros.agent_framework.response import THINK_END, THINK_START, ACTION_END,
 from era_ros.agent_framework.visual_description import PREFIX
 from sim_node.expert_node import FIRST_STEP
 from trainer.cli import register
-from trainer.datasets import build_prior, load_episodes
+from trainer.datasets import DatasetConfig, build_prior, load_episodes
+from trainer.priors.raw import TrajectoryConfig
 from trainer.priors.env_anchored import (ABSOLUTE, COMBINED, MASK, MASKED_ACTION, RELATIVE, REORDERING, PlanFileError,
                                         load_plans)
 from trainer.priors.external import OPENO1, SPACETHINKER, ExternalDataError, load_external
@@ -155,10 +156,16 @@ def test_reflection_cites_the_reason_of_an_invalid_action():
     finally:
         sim.close()
     assert ep.success and not ep.observations[1].last_action_valid
-    reflection = _AUG.fullmatch(build_prior(TRAJ_AUG, [ep])[1].response).group(2)
+    samples = {s.step: s for s in build_prior(TRAJ_AUG, [ep])}
+    assert 0 not in samples     # the refused action is history, not a target
+    reflection = _AUG.fullmatch(samples[1].response).group(2)
     reason = ep.observations[1].feedback.split("invalid.", 1)[1].strip()
     assert reflection.startswith(f"The last action [{put_down.id}, '{put_down.name}'] was invalid: {reason}.")
     assert "1 action executed so far, 1 of them invalid." in reflection
+    assert f"'{put_down.name}'" in json.loads(samples[1].user.split("\n")[1].removeprefix("interaction_history: "))[0]["action"]
+    assert samples[1].response.count(put_down.name) == 1      # cited in the reflection, not planned again
+    both = build_prior(TRAJ_AUG, [ep], config=DatasetConfig(trajectory=TrajectoryConfig(refused_as_targets=True)))
+    assert [s.step for s in both] == [0] + sorted(samples)
 
 
 def test_a_plugged_annotator_replaces_the_rules_without_changing_the_builder(episodes):

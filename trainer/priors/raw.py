@@ -12,8 +12,7 @@ from dataclasses import dataclass, field
 
 from era_ros.bags.reader import Episode
 from era_ros.agent_framework.context import ContextConfig
-from era_ros.contract.messages import KIND_SKILL, KIND_VECTOR, AgentAction
-from era_ros.agent_framework.response import format_skill_action, format_vector_action, parse_response
+from era_ros.agent_framework.response import parse_response
 from era_ros.agent_framework.turn_prompt import TurnPrompts
 from trainer.sample import RAW, Sample
 
@@ -24,16 +23,10 @@ class TrajectoryConfig:
         "help": "keep only episodes that reached the goal (the paper's trajectories are expert successes)"})
     context: ContextConfig = field(default_factory=ContextConfig, metadata={
         "help": "the agent's context manager settings; must match the agent the model is trained for"})
-
-
-def action_text(action: AgentAction) -> str:
-    """The executed action as the model writes it, rebuilt from its fields (not from the raw text, which
-    may hold an action the driver refused to parse)."""
-    if action.kind == KIND_SKILL:
-        return format_skill_action(action.skill_id, action.skill_name)
-    if action.kind == KIND_VECTOR:
-        return format_vector_action(action.vector)
-    return ""
+    refused_as_targets: bool = field(default=False, metadata={
+        "help": "train on turns whose action the environment refused too; off, such a turn (a perturbed "
+                "expert's mistake) stays in the later turns' history, where its repair is learned, but is not "
+                "a target itself"})
 
 
 def usable(episode: Episode, config: TrajectoryConfig) -> bool:
@@ -46,17 +39,19 @@ def usable(episode: Episode, config: TrajectoryConfig) -> bool:
 
 
 def trajectory_samples(episode: Episode, responses: list[str], prior: str,
-                       context: ContextConfig) -> list[Sample]:
+                       config: TrajectoryConfig) -> list[Sample]:
     """One sample per turn, the target being ``responses[i]``; turn i's prompt holds the parse of the
     earlier responses, so augmented thoughts also appear in the history as the model will write them."""
     task = episode.task
-    prompts = TurnPrompts(context)
+    prompts = TurnPrompts(config.context)
     prompts.start(task)
     samples = []
     for turn, response in zip(episode.turns(), responses, strict=True):
         obs = turn.observation
-        samples.append(Sample(prior=prior, system=prompts.system, user=prompts.user_prompt(obs), image=obs.image,
-                              response=response, level=task.level, episode_id=episode.episode_id, step=obs.step))
+        user = prompts.user_prompt(obs)
+        if turn.carried_out or config.refused_as_targets:
+            samples.append(Sample(prior=prior, system=prompts.system, user=user, image=obs.image, response=response,
+                                  level=task.level, episode_id=episode.episode_id, step=obs.step))
         prompts.record(obs.step, parse_response(response, task.level, task.skills))
     return samples
 
@@ -66,5 +61,5 @@ def build_raw(episodes: Iterable[Episode], config: TrajectoryConfig | None = Non
     samples = []
     for ep in episodes:
         if usable(ep, config):
-            samples += trajectory_samples(ep, [t.action.raw_text for t in ep.turns()], RAW, config.context)
+            samples += trajectory_samples(ep, [t.action.raw_text for t in ep.turns()], RAW, config)
     return samples

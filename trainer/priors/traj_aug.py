@@ -26,9 +26,9 @@ import numpy as np
 from era_ros.contract.action_space import GRIPPER_CLOSED, GRIPPER_OPEN, parse_skill_name
 from era_ros.bags.reader import Episode, RecordedTurn
 from era_ros.contract.messages import LOW, AgentAction, ObjectState, TaskInfo
-from era_ros.agent_framework.response import ThoughtFields, format_response, format_thought
+from era_ros.agent_framework.response import ThoughtFields, format_action, format_response, format_thought
 from era_ros.agent_framework.visual_description import describe, label, left_to_right
-from trainer.priors.raw import TrajectoryConfig, action_text, trajectory_samples, usable
+from trainer.priors.raw import TrajectoryConfig, trajectory_samples, usable
 from trainer.sample import TRAJ_AUG, Sample
 
 # The sim's refusal wording ("Last action is invalid. <reason>"); the reason is what the reflection cites.
@@ -57,21 +57,17 @@ class TurnContext:
 
     @property
     def remaining(self) -> list[AgentAction]:
-        """The expert's plan from this turn on: the actions the episode actually went on to execute."""
-        return [t.action for t in self.turns[self.index:]]
-
-    def executed(self) -> list[tuple[RecordedTurn, bool]]:
-        """The action history: each earlier turn and whether its action was carried out (the feedback the
-        agent got on the next observation)."""
-        return [(t, self.turns[k + 1].observation.last_action_valid) for k, t in enumerate(self.turns[:self.index])]
+        """The expert's plan from this turn on: the actions the episode actually went on to execute (a
+        refused one changed nothing, so it is not part of the plan)."""
+        return [t.action for t in self.turns[self.index:] if t.carried_out]
 
     def held(self) -> str:
         """What the agent holds by its own history: the object of the last pick-up (high level) or grasp
         (low level: the object nearest the closing keypoint, in that turn's scene) that succeeded and was
         not put down or released since; '' for nothing."""
         held = ""
-        for turn, ok in self.executed():
-            if not ok:
+        for turn in self.turns[:self.index]:
+            if not turn.carried_out:
                 continue
             if self.task.level == LOW:
                 gripper = int(turn.action.vector[6])
@@ -180,14 +176,14 @@ class RuleAnnotator:
         if prev is None:
             parts.append(f"This is the first step of the task: {context.task.instruction}")
         else:
-            last = action_text(prev.action)
+            last = format_action(prev.action)
             if turn.observation.last_action_valid:
                 parts.append(f"The last action {last} was executed successfully.")
             else:
                 reason = _INVALID.sub("", turn.observation.feedback).strip().rstrip(".")
                 parts.append(f"The last action {last} was invalid: {reason or 'the environment refused it'}. "
                              "The plan has to account for this.")
-            invalid = sum(not ok for _, ok in context.executed())
+            invalid = sum(not t.carried_out for t in context.turns[:context.index])
             parts.append(f"{_count(context.index, 'action')} executed so far, {invalid} of them invalid.")
         held = context.held()
         if context.task.level == LOW:
@@ -205,11 +201,11 @@ class RuleAnnotator:
 def augmentation_prompt(context: TurnContext) -> str:
     """The paper's GPT-4o prompt (appendix "Prompt for Generating Reasoning Augmentation") for this turn;
     the multi-step plan is the episode's whole expert action sequence."""
-    plan = "\n".join(f"{i}. {action_text(t.action)}" for i, t in enumerate(context.turns, start=1))
+    plan = "\n".join(f"{i}. {format_action(t.action)}" for i, t in enumerate(context.turns, start=1))
     return (f"For the following task: {context.task.instruction}\n"
             f"You have generated the following multi-step plan to complete the task:\n{plan}\n"
             f"You have executed the first {context.index} actions of the plan. "
-            f"The next action to be executed is {action_text(context.turn.action)}. "
+            f"The next action to be executed is {format_action(context.turn.action)}. "
             'Now you need to follow the multi-step plan to generate the next multi-step plan including '
             '"visual_state_description", "reasoning_and_reflection", and "language_plan" in the format of a '
             "JSON object. Make sure the step number in the language plan starts from 1.")
@@ -250,6 +246,6 @@ def build_traj_aug(episodes: Iterable[Episode], config: TrajectoryConfig | None 
             continue
         turns = tuple(ep.turns())
         responses = [format_response(format_thought(annotator.annotate(TurnContext(ep.task, turns, i))),
-                                     action_text(t.action)) for i, t in enumerate(turns)]
-        samples += trajectory_samples(ep, responses, TRAJ_AUG, config.context)
+                                     format_action(t.action)) for i, t in enumerate(turns)]
+        samples += trajectory_samples(ep, responses, TRAJ_AUG, config)
     return samples
