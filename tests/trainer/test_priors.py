@@ -321,6 +321,21 @@ def test_external_loader_formats_rows_and_skips_malformed_ones(tmp_path):
             load_external([parquet])
 
 
+def test_external_rows_are_the_english_part_and_at_most_the_limit(tmp_path):
+    from trainer.priors.external import ExternalConfig
+
+    path = tmp_path / "openo1.jsonl"
+    english = [{"instruction": f"What is {i} + {i}?", "output": f"{2 * i}"} for i in range(5)]
+    chinese = [{"instruction": "三加四等于几？", "output": "7"}, {"instruction": "What is 3 + 4?", "output": "答案是 7"}]
+    path.write_text("\n".join(json.dumps(r) for r in english[:3] + chinese + english[3:]) + "\n")
+    errors = []
+    kept = load_external([path], ExternalConfig(limit=4), errors=errors)
+    assert len(kept) == 4 and {s.response for s in kept} < {r["output"] for r in english}
+    assert errors == [f"{path}: 2 non-English row(s) left out (english_only)"]
+    assert len(load_external([path], ExternalConfig(limit=0, english_only=False), errors=[])) == 7
+    assert ExternalConfig().limit == 10_000     # the paper's draw from OpenO1-SFT
+
+
 def test_corrupt_bag_is_named_and_the_others_still_load(recorded_bags, tmp_path, capsys):
     truncated = tmp_path / "truncated"
     shutil.copytree(recorded_bags[LOW], truncated)

@@ -12,6 +12,7 @@ import base64
 import io
 import json
 import random
+import re
 import sys
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -42,10 +43,21 @@ class _BadRow(ValueError):
 
 @dataclass
 class ExternalConfig:
-    limit: int = field(default=0, metadata={
+    limit: int = field(default=10_000, metadata={
         "help": "keep at most this many rows per file, drawn at random (the paper samples 10,000 from "
                 "OpenO1-SFT's English part); 0 keeps all"})
+    english_only: bool = field(default=True, metadata={
+        "help": "skip rows whose question or answer holds CJK characters (OpenO1-SFT mixes Chinese and English "
+                "rows; the paper samples the English part) before the draw"})
     seed: int = field(default=0, metadata={"help": "seed of that draw"})
+
+
+# Han, kana and hangul: what marks a row of OpenO1-SFT's non-English (mostly Chinese) part.
+_CJK = re.compile("[\u3040-\u30ff\u3400-\u4dbf\u4e00-\u9fff\uac00-\ud7af\uf900-\ufaff]")
+
+
+def is_english(sample: Sample) -> bool:
+    return not (_CJK.search(sample.user) or _CJK.search(sample.response))
 
 
 def _text(content) -> str:
@@ -156,6 +168,15 @@ def load_external(paths: Iterable[str | Path], config: ExternalConfig | None = N
                     print(f"warning: {message}", file=sys.stderr)
                 else:
                     errors.append(message)
+        if config.english_only:
+            english = [s for s in good if is_english(s)]
+            if len(english) < len(good):
+                message = f"{path}: {len(good) - len(english)} non-English row(s) left out (english_only)"
+                if errors is None:
+                    print(f"note: {message}", file=sys.stderr)
+                else:
+                    errors.append(message)
+            good = english
         if config.limit and len(good) > config.limit:
             good = random.Random(f"{config.seed}/{path.name}").sample(good, config.limit)
         for s in good:
