@@ -73,8 +73,9 @@ class EPLConfig:
     out: str = field(default="", metadata={
         "help": "output folder: the final model (loadable by the agent node), checkpoint-N/ folders, "
                 "loss.csv and loss.png"})
-    curriculum: str = field(default="traj_aug", metadata={
-        "help": f"EPL configuration of the paper's ablation table: {', '.join(CURRICULA)}"})
+    curriculum: str = field(default="env_anc+traj_aug", metadata={
+        "help": f"EPL configuration of the paper's ablation table: {', '.join(CURRICULA)} (default: ERA's, "
+                "the environment-anchored priors, then the trajectory-augmented ones: the paper's best)"})
     epochs: tuple[int, ...] = field(default=(), metadata={
         "help": "epochs of each stage, overriding the curriculum's (paper: 1 for a prior stage, 2 for "
                 "trajectories), e.g. 1,2"})
