@@ -1,5 +1,6 @@
 """`era dataset stats`: the paper's Table "dataset statistics" (#Traj, #Samples, average response tokens
-per prior and dataset) for the priors our bags and local external files yield.
+per prior and dataset) for the priors our bags and local external files yield; `era dataset build`: the
+same priors written to a sample file that `era train epl --data` reads.
 
 Token lengths are counted with the tokenizer of a model folder (--model), which is what the paper's
 figures mean; without one an approximate count (words and punctuation marks) is used, and the header says
@@ -14,10 +15,10 @@ from era_ros.agent_framework.context import approximate_token_count
 from era_ros.contract.messages import HIGH, LOW
 from era_ros.cli.report import add_report_command, report
 from trainer.datasets import PRIORS, build_prior, load_episodes
-from trainer.priors.env_anchored import SUBTYPES
-from trainer.priors.env_anchored import PlanFileError
+from trainer.priors.env_anchored import SUBTYPES, PlanFileError
 from trainer.priors.external import OPENO1, SPACETHINKER, ExternalDataError
-from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample
+from trainer.run_config import comma_tuple
+from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample, write_samples
 
 DOMAINS = {HIGH: "high (EB-ALFRED)", LOW: "low (EB-Manipulation)"}
 PRIOR_NAMES = {RAW: "Raw", TRAJ_AUG: "Traj-Aug", ENV_ANCHORED: "Env-Anc", EXTERNAL: "Ext-Know"}
@@ -53,25 +54,47 @@ def statistics(samples: list[Sample], count_tokens: Callable[[str], int]) -> lis
     return rows
 
 
-def run_stats(args) -> int:
+def build_priors(args, priors) -> tuple[int, dict[str, list[Sample]], list[str]]:
+    """(episodes read, {prior: samples}, what went wrong) for the bags, plan and external files of args."""
     errors: list[str] = []
     episodes = load_episodes(args.bags, errors)
-    count_tokens, how = token_counter(args.model)
-    samples = []
-    for name in PRIORS:
+    data = {}
+    for name in priors:
         try:
-            samples += build_prior(name, episodes, external=args.external or (), plans=args.plans or (), errors=errors)
+            data[name] = build_prior(name, episodes, external=args.external or (), plans=args.plans or (),
+                                     errors=errors)
         except (ExternalDataError, PlanFileError) as exc:
             errors.append(str(exc))
     for e in errors:
         print(f"warning: {e}", file=sys.stderr)
+    return len(episodes), data, errors
+
+
+def run_stats(args) -> int:
+    count_tokens, how = token_counter(args.model)
+    n_episodes, data, errors = build_priors(args, PRIORS)
+    samples = [s for prior in data.values() for s in prior]
     rows = statistics(samples, count_tokens)
     table = [(DOMAINS.get(r["level"], r["level"]), PRIOR_NAMES[r["prior"]], DATASET_NAMES.get(r["dataset"], r["dataset"]),
               "--" if r["traj"] is None else r["traj"], r["samples"], f"{r['avg_tokens']:.1f}") for r in rows]
-    report(f"Embodied prior datasets from {len(episodes)} episodes; tokens: {how}",
+    report(f"Embodied prior datasets from {n_episodes} episodes; tokens: {how}",
            ["Domain", "Prior", "Dataset", "#Traj", "#Samples", "Avg. Token Len."], table,
-           {"tokens": how, "episodes": len(episodes), "rows": rows, "errors": errors}, args.json)
+           {"tokens": how, "episodes": n_episodes, "rows": rows, "errors": errors}, args.json)
     return 0 if samples else 1
+
+
+def run_build(args) -> int:
+    unknown = [p for p in args.priors if p not in PRIORS]
+    if unknown:
+        print(f"era dataset build: error: unknown prior {unknown[0]!r} (one of {', '.join(PRIORS)})", file=sys.stderr)
+        return 2
+    n_episodes, data, errors = build_priors(args, args.priors)
+    count = write_samples(args.output, data)
+    report(f"{count} samples from {n_episodes} episodes -> {args.output}", ["prior", "samples"],
+           [[p, len(v)] for p, v in data.items()], {"output": args.output, "episodes": n_episodes,
+                                                    "samples": {p: len(v) for p, v in data.items()}, "errors": errors},
+           args.json)
+    return 0 if count else 1
 
 
 def register(subparsers) -> None:
@@ -85,3 +108,10 @@ def register(subparsers) -> None:
     s.add_argument("--plans", nargs="+", metavar="FILE", help="`era sim plans` JSONL files (high-level "
                    "environment-anchored prior)")
     s.add_argument("--model", help="model folder whose tokenizer counts the tokens (default: approximate count)")
+    b = add_report_command(sub, "build", run_build, "write prior samples to a file for `era train epl --data`",
+                           __doc__, "output, episodes, samples{prior: count}, errors.")
+    b.add_argument("bags", nargs="+", help="bag folders, or folders holding bags")
+    b.add_argument("-o", "--output", required=True, help="sample file to write (JSON lines, images as PNG)")
+    b.add_argument("--priors", type=comma_tuple(str), default=PRIORS, help=f"comma-separated, of {', '.join(PRIORS)}")
+    b.add_argument("--external", nargs="+", metavar="FILE", help="local OpenO1-SFT / SpaceThinker files")
+    b.add_argument("--plans", nargs="+", metavar="FILE", help="`era sim plans` JSONL files")

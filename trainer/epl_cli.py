@@ -1,7 +1,7 @@
 """`era train epl`: Embodied Prior Learning from recorded bags (or a file of samples).
 
 With `--bags`, the priors the curriculum needs are built from the recorded episodes (trainer.datasets);
-a `--data` file holds `{prior name: [Sample, ...]}`, written with `pickle.dump` or `torch.save`. Every
+a `--data` file holds samples of any priors, as `era dataset build` writes them (JSON lines). Every
 EPLConfig field is a flag (`--micro-batch-size`, `--no-freeze-vision`, ...) and a key of the YAML file
 `--config` reads (trainer.run_config). Under torchrun the same
 command runs data-parallel: `torchrun --nproc_per_node 2 --no-python era train epl ...` (or
@@ -13,9 +13,7 @@ import argparse
 import dataclasses
 import json
 import os
-import pickle
 import sys
-import zipfile
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
@@ -42,8 +40,8 @@ def add_epl_parser(subparsers) -> argparse.ArgumentParser:
     source = p.add_mutually_exclusive_group(required=True)
     source.add_argument("--bags", nargs="+", help="bag folders (or folders holding bags) recorded by era collect: "
                         "the priors the curriculum needs are built from them")
-    source.add_argument("--data", help="pickle or torch.save file of {prior: [trainer.sample.Sample]} (priors: "
-                        "raw, traj_aug, env_anchored, external)")
+    source.add_argument("--data", help="sample file written by `era dataset build` (JSON lines; priors: raw, "
+                        "traj_aug, env_anchored, external)")
     p.add_argument("--external", nargs="*", default=[], help="local OpenO1-SFT / SpaceThinker JSONL or parquet "
                    "files for the external-knowledge prior (with --bags)")
     p.add_argument("--plans", nargs="*", default=[], help="`era sim plans` JSONL files: more task plans for the "
@@ -95,20 +93,6 @@ def _ppo(args) -> int:
     return 0
 
 
-def load_samples(path: str) -> dict:
-    """{prior: [Sample]} from a torch.save (zip) or plain pickle file."""
-    if zipfile.is_zipfile(path):
-        import torch
-
-        data = torch.load(path, map_location="cpu", weights_only=False)
-    else:
-        with open(path, "rb") as fh:
-            data = pickle.load(fh)
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a dict of prior name -> list of Sample, got {type(data).__name__}")
-    return data
-
-
 def samples_from_bags(bags: list[str], external: list[str], curriculum: str, plans: list[str] = ()) -> dict:
     """{prior: [Sample]} for every prior the curriculum's stages use, built from recorded episodes."""
     from trainer.datasets import build_prior, load_episodes
@@ -127,6 +111,7 @@ def _epl(args) -> int:
 
     from trainer.epl import EPLConfig, train
     from trainer.priors.env_anchored import PlanFileError
+    from trainer.sample import SampleFileError, read_samples
 
     disable_progress_bar()  # transformers' own bars (loading, saving shards) would interleave with ours
 
@@ -138,9 +123,9 @@ def _epl(args) -> int:
         data = {READING: reading_samples(args.samples, args.corpus_seed)}
     else:
         try:
-            data = load_samples(args.data) if args.data else samples_from_bags(args.bags, args.external,
+            data = read_samples(args.data) if args.data else samples_from_bags(args.bags, args.external,
                                                                               cfg.curriculum, args.plans)
-        except PlanFileError as exc:
+        except (PlanFileError, SampleFileError) as exc:
             print(f"era train epl: error: {exc}", file=sys.stderr)
             return 2
     result = train(cfg, data)

@@ -1,7 +1,6 @@
 """EPL trainer on the real xs tiny model: label masking, padding, learning, resume, curricula, torchrun."""
 import json
 import os
-import pickle
 import random
 import subprocess
 import sys
@@ -17,7 +16,7 @@ from agent_node.policy import Prompt  # noqa: E402
 from agent_node.tiny_model import sample_dialogue  # noqa: E402
 from trainer.epl import (CURRICULA, IGNORE_INDEX, EPLConfig, Stage, collate, encode_sample,  # noqa: E402
                          epoch_batches, plan_steps, plot_loss, rank_micro_batches, resolve_curriculum, train)
-from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample  # noqa: E402
+from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample, write_samples  # noqa: E402
 
 IMAGE_SIZE = 112
 REPO = Path(__file__).resolve().parents[2]
@@ -204,8 +203,8 @@ def test_time_budget_stops_with_a_checkpoint_and_latest_resumes(model_dir, tmp_p
 def test_torchrun_two_processes_match_one(model_dir, tmp_path):
     """Same command under torchrun with 2 processes: same global batches, so the same losses as 1 process."""
     data = {TRAJ_AUG: make_samples(TRAJ_AUG, 8, seed=6)}
-    path = tmp_path / "data.pkl"
-    path.write_bytes(pickle.dumps(data))
+    path = tmp_path / "data.jsonl"
+    write_samples(path, data)
     args = ["--model", str(model_dir), "--data", str(path), "--curriculum", "traj_aug", "--batch-size", "4",
             "--micro-batch-size", "2", "--max-steps", "3", "--no-progress", "--json"]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
