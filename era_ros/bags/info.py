@@ -6,7 +6,8 @@ from pathlib import Path
 
 from rosbags.highlevel import AnyReader
 
-from era_ros.bags.reader import read_bag
+from era_ros.bags.reader import BagError, read_bag, unfinished
+from era_ros.bags.recover import register as register_recover
 from era_ros.bags.typestore import typestore
 from era_ros.cli.report import add_report_command, report
 
@@ -15,6 +16,9 @@ def info(args) -> int:
     rows, data, code = [], {}, 0
     for path in args.bags:
         try:
+            if unfinished(Path(path)):
+                raise BagError(f"unfinished (no metadata.yaml: its recorder was stopped without closing it); "
+                               f"`era bag recover {path}` rewrites it into a readable bag")
             with AnyReader([Path(path)], default_typestore=typestore()) as reader:
                 counts = {c.topic: c.msgcount for c in reader.connections}
                 duration = (reader.end_time - reader.start_time) / 1e9 if reader.message_count else 0.0
@@ -36,8 +40,9 @@ def info(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("bag", help="inspect recorded bags")
+    p = subparsers.add_parser("bag", help="inspect recorded bags, recover unfinished ones")
     sub = p.add_subparsers(dest="bag_command", required=True)
     i = add_report_command(sub, "info", info, "topics, counts, episodes and duration of bags", __doc__,
                            "{bag: {topics, messages, duration_s, episodes, complete_episodes, successful_episodes}}.")
     i.add_argument("bags", nargs="+", help="bag folders")
+    register_recover(sub)

@@ -25,6 +25,13 @@ class BagError(RuntimeError):
     """A bag that is missing, truncated or corrupt; the message names the file."""
 
 
+def unfinished(path: Path) -> bool:
+    """A bag folder with storage files but no metadata.yaml: its recorder never closed it."""
+    if not path.is_dir() or (path / "metadata.yaml").exists():
+        return False
+    return any(path.glob("*.mcap")) or any(path.glob("*.db3"))
+
+
 @dataclass
 class RecordedTurn:
     observation: Observation
@@ -89,6 +96,9 @@ def split_topic(name: str) -> tuple[str, str]:
 def read_bag(path: str | Path) -> list[Episode]:
     """Every episode of one bag (messages of other topics are skipped)."""
     path = Path(path)
+    if unfinished(path):
+        raise BagError(f"{path} is an unfinished bag (no metadata.yaml: its recorder was stopped without "
+                       f"closing it); `era bag recover {path}` rewrites what it holds into a readable bag")
     classes = topics.message_types()
     episodes: dict[tuple[str, str], Episode] = {}
     try:
@@ -123,8 +133,10 @@ def read_bags(paths: Iterable[str | Path], errors: list[str] | None = None) -> I
 
 
 def find_bags(root: str | Path) -> list[Path]:
-    """Bag folders (with metadata.yaml) under root, or root itself if it is one."""
+    """Bag folders under root, or root itself if it is one: those with a metadata.yaml, and unfinished ones
+    (storage files without it), which the reader then names instead of passing over in silence."""
     root = Path(root)
-    if (root / "metadata.yaml").exists():
+    if (root / "metadata.yaml").exists() or unfinished(root):
         return [root]
-    return sorted(p.parent for p in root.rglob("metadata.yaml"))
+    storage = [p.parent for pattern in ("*.mcap", "*.db3") for p in root.rglob(pattern) if unfinished(p.parent)]
+    return sorted({p.parent for p in root.rglob("metadata.yaml")} | set(storage))

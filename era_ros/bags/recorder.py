@@ -5,6 +5,12 @@ handed straight to a rosbags Writer, with the message definitions embedded (from
 registers era_msgs) and each topic's QoS in the metadata. The contract's topics are subscribed at start
 (their types are known), anything else under the namespace as it appears. SIGINT or SIGTERM closes the
 bag properly, so it is always readable; the messages written per topic are printed at the end.
+
+A recorder can also die without closing (SIGKILL, a power cut). rosbags keeps up to 1 MiB of an MCAP
+chunk in memory and a sqlite3 bag in one transaction until close, so such a death would lose up to a
+megabyte, or with sqlite3 everything. The recorder therefore flushes every `--flush-period` seconds (1 s):
+it closes the MCAP chunk and flushes the file, or commits the sqlite3 transaction. A kill then loses at
+most the messages of the last flush period, and `era bag recover` turns the rest into a readable bag.
 """
 from __future__ import annotations
 
@@ -19,12 +25,25 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
 from era_ros.contract import topics
 from era_ros.bags.typestore import typestore
 from era_ros.cli.report import add_report_command, report
 
 STORAGE = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+
+
+def flush(writer: Writer) -> None:
+    """Put what was written so far on disk (rosbags' own writers only do at close; pinned rosbags 0.11)."""
+    storage = writer.storage
+    if isinstance(storage, McapWriter):
+        if storage.chunk.bio.tell():
+            storage.close_chunk()
+        storage.bio.flush()
+    elif isinstance(storage, Sqlite3Writer):
+        storage.conn.commit()
 
 
 def message_class(msgtype: str):
@@ -46,7 +65,8 @@ def bag_qos(q: QoSProfile) -> Qos:
 
 
 class Recorder(Node):
-    def __init__(self, writer: Writer, namespace: str, only: list[str] | None, scan_period: float = 0.5):
+    def __init__(self, writer: Writer, namespace: str, only: list[str] | None, scan_period: float = 0.5,
+                 flush_period: float = 1.0):
         super().__init__("recorder", namespace=namespace or "/")
         self.writer = writer
         self.prefix = (namespace.rstrip("/") + "/") if namespace and namespace != "/" else "/"
@@ -59,6 +79,8 @@ class Recorder(Node):
             if self.only is None or base in self.only or name in self.only:
                 self.add(name, f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}", topics.QOS[base])
         self.create_timer(scan_period, self.discover)
+        if flush_period > 0:
+            self.create_timer(flush_period, lambda: flush(self.writer))
 
     def add(self, name: str, msgtype: str, qos: QoSProfile) -> None:
         if msgtype not in self.store.fielddefs:
@@ -87,14 +109,15 @@ class Recorder(Node):
             self.add(name, types[0], topics.QOS.get(base, topics.TURN_QOS))
 
 
-def record(out: Path, namespace: str, only: list[str] | None, storage: str, duration: float) -> dict[str, int]:
+def record(out: Path, namespace: str, only: list[str] | None, storage: str, duration: float,
+           flush_period: float = 1.0) -> dict[str, int]:
     writer = Writer(out, version=9, storage_plugin=STORAGE[storage])
     writer.open()
     rclpy.init()
     node = None
     executor = SingleThreadedExecutor()
     try:
-        node = Recorder(writer, namespace, only)
+        node = Recorder(writer, namespace, only, flush_period=flush_period)
         executor.add_node(node)
         node.get_logger().info(f"recording {len(node.connections)} topics of {node.prefix} to {out} ({storage})")
         deadline = time.monotonic() + duration if duration > 0 else None
@@ -117,7 +140,7 @@ def run(args) -> int:
         print(f"era record: error: {out} already exists", file=sys.stderr)
         return 2
     out.parent.mkdir(parents=True, exist_ok=True)
-    counts = record(out, args.namespace, args.topics, args.storage, args.duration)
+    counts = record(out, args.namespace, args.topics, args.storage, args.duration, args.flush_period)
     report(f"Recorded {sum(counts.values())} messages to {out}", ["topic", "messages"],
            sorted(counts.items()), {"bag": str(out), "storage": args.storage, "messages": counts}, args.json)
     return 0
@@ -131,3 +154,5 @@ def register(subparsers) -> None:
     p.add_argument("--topics", nargs="+", help="only these topics (names relative to the namespace, or absolute)")
     p.add_argument("--storage", choices=sorted(STORAGE), default="mcap", help="bag storage plugin")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0: until SIGINT)")
+    p.add_argument("--flush-period", type=float, default=1.0, help="seconds between flushes to disk: a killed "
+                   "recorder loses at most this much (0: only at close)")
