@@ -15,6 +15,7 @@ import signal
 import sys
 import typing
 from collections.abc import Callable
+from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
@@ -26,6 +27,24 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 SIGNAL_POLL_S = 0.1  # the longest an idle node takes to notice SIGINT/SIGTERM
+_PROJECT = tuple(str(Path(__file__).resolve().parents[2] / package) + os.sep
+                 for package in ("era_ros", "agent_node", "sim_node", "trainer"))
+_RCLPY = f"{os.sep}rclpy{os.sep}"
+
+
+def interruptible(frame) -> bool:
+    """Whether a KeyboardInterrupt may be raised where the main thread is: in the project's code or a
+    library it called (a model load, a generation), yes; in rclpy's own code, no. An interrupt inside
+    rclpy can leave one of its objects half-built (a Task without ``_exception``, whose ``__del__`` then
+    prints a traceback at exit); there the spin loop sees the stop within SIGNAL_POLL_S instead."""
+    while frame is not None:
+        path = frame.f_code.co_filename
+        if _RCLPY in path:
+            return False
+        if path.startswith(_PROJECT):
+            return True
+        frame = frame.f_back
+    return True
 
 
 def split_args(argv: list[str], prog: str, description: str) -> list[str]:
@@ -89,16 +108,18 @@ def run_node(make_node: Callable[[], Node | list[Node]], args: list[str] | None,
 
     rclpy's own signal handlers are off: they shut the context down from another thread, which races
     with the executor taking a message (pybind11 then raises "Unable to convert call argument" in
-    take_message). Ours run in the main thread: they note the stop and raise KeyboardInterrupt there,
-    which also cuts short a model load or a generation. Python drops an exception raised while a
-    ``__del__`` runs, so the spin loop, in SIGNAL_POLL_S slices, also checks the note.
+    take_message). Ours run in the main thread: they note the stop and, unless the main thread is
+    inside rclpy (`interruptible`), raise KeyboardInterrupt there, which cuts short a model load or a
+    generation. Python drops an exception raised while a ``__del__`` runs, so the spin loop, in
+    SIGNAL_POLL_S slices, also checks the note.
     """
     argv = split_args(list(sys.argv[1:] if args is None else args), prog, description)
     stopping = []
 
-    def on_signal(signum, _frame):
+    def on_signal(signum, frame):
         stopping.append(signum)
-        raise KeyboardInterrupt
+        if interruptible(frame):
+            raise KeyboardInterrupt
 
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, on_signal)

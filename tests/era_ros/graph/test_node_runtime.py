@@ -130,3 +130,26 @@ def test_real_node_reports_ros_args_and_params_file(tmp_path):
     code, _ = stop(proc)
     assert "use_behavior=False, shaping_steps=50" in log and "low_success=5.0" in log
     assert code == 0
+
+
+def _frame_in(*files):
+    """The innermost frame of a chain of calls, outermost first, each in a function compiled as if it
+    lived in that file."""
+    code = "import sys\ndef call(inner):\n    return inner() if inner else sys._getframe()\n"
+    inner = None
+    for path in reversed(files):
+        scope = {}
+        exec(compile(code, path, "exec"), scope)
+        inner = (lambda f, i: (lambda: f(i)))(scope["call"], inner)
+    return inner()
+
+
+def test_a_signal_interrupts_project_code_and_libraries_it_calls_but_never_rclpy():
+    from era_ros.graph.node_runtime import _PROJECT, interruptible
+
+    ours, rclpy_file, torch_file = _PROJECT[1] + "hf_backend.py", "/v/site-packages/rclpy/task.py", "/v/torch/nn.py"
+    assert interruptible(_frame_in(ours, torch_file))                 # a generation: cut short
+    assert not interruptible(_frame_in(rclpy_file))                   # the executor between callbacks
+    assert not interruptible(_frame_in(ours, rclpy_file))             # a callback inside publish()
+    assert not interruptible(_frame_in(rclpy_file, "/usr/lib/python3.11/threading.py"))   # stdlib under rclpy
+    assert interruptible(_frame_in(rclpy_file, ours, torch_file))     # a callback the executor runs
