@@ -43,6 +43,7 @@ class SampleFileError(ValueError):
     """A sample file that cannot be read; the message names the file, the line and the field."""
 
 
+_FIELDS = {f.name for f in fields(Sample)}
 _TYPES = {"prior": str, "system": str, "user": str, "response": str, "subtype": str, "level": str,
           "episode_id": str, "step": int}
 
@@ -95,8 +96,7 @@ def read_samples(path: str | os.PathLike) -> dict[str, list[Sample]]:
             raise SampleFileError(f"{where}: not JSON ({exc.msg})") from None
         if not isinstance(row, dict):
             raise SampleFileError(f"{where}: a sample is a JSON object, got {type(row).__name__}")
-        known = {f.name for f in fields(Sample)}
-        if unknown := sorted(set(row) - known):
+        if unknown := sorted(set(row) - _FIELDS):
             raise SampleFileError(f"{where}: unknown field {unknown[0]!r}")
         for name, kind in _TYPES.items():
             if name in row and not (isinstance(row[name], kind) and not isinstance(row[name], bool)):

@@ -153,6 +153,13 @@ def load_external(paths: Iterable[str | Path], config: ExternalConfig | None = N
     (else stderr). A file that cannot be opened at all raises ExternalDataError."""
     config = config or ExternalConfig()
     samples = []
+
+    def tell(kind: str, message: str) -> None:
+        if errors is None:
+            print(f"{kind}: {message}", file=sys.stderr)
+        else:
+            errors.append(message)
+
     for path in map(Path, paths):
         if not path.is_file():
             raise ExternalDataError(f"{path}: no such file")
@@ -163,19 +170,11 @@ def load_external(paths: Iterable[str | Path], config: ExternalConfig | None = N
                     raise row
                 good.append(to_sample(row, path.parent))
             except _BadRow as why:
-                message = f"{path}:{line}: skipped: {why}"
-                if errors is None:
-                    print(f"warning: {message}", file=sys.stderr)
-                else:
-                    errors.append(message)
+                tell("warning", f"{path}:{line}: skipped: {why}")
         if config.english_only:
             english = [s for s in good if is_english(s)]
             if len(english) < len(good):
-                message = f"{path}: {len(good) - len(english)} non-English row(s) left out (english_only)"
-                if errors is None:
-                    print(f"note: {message}", file=sys.stderr)
-                else:
-                    errors.append(message)
+                tell("note", f"{path}: {len(good) - len(english)} non-English row(s) left out (english_only)")
             good = english
         if config.limit and len(good) > config.limit:
             good = random.Random(f"{config.seed}/{path.name}").sample(good, config.limit)
