@@ -4,6 +4,10 @@ Replay publishes a bag's raw messages again, with the QoS of the contract, optio
 namespace, with the original timing, a rate factor, as fast as the subscribers acknowledge them, or in
 lock step with an agent: the next observation waits for the agent's action on the previous one, as the
 simulator would, so a recorded episode drives an agent node whatever its speed.
+
+In lock step an episode's task info goes out before its first observation, as a driver sends them. A bag
+need not hold them in that order: the recorder's subscription to the latched task info can be matched a
+few turns into the episode on a busy machine, and the agent cannot answer an observation without it.
 """
 from __future__ import annotations
 
@@ -35,11 +39,8 @@ def replay(args) -> int:
     answered: set[tuple[str, int]] = set()
     answer_topics: dict[int, str] = {}   # lockstep: observation connection -> the action topic answering it
 
-    def wait_for_answer(raw, topic: str) -> None:
-        """Lock step: hold the next observation until the agent acted on this one. Only observations wait:
-        the task info of an episode may follow its first observation in the bag, and the agent needs it
-        to answer."""
-        obs = deserialize_message(bytes(raw), message_class("era_msgs/msg/Observation"))
+    def wait_for_answer(obs, topic: str) -> None:
+        """Lock step: hold the next observation until the agent acted on this one."""
         if obs.done:
             return
         deadline = time.monotonic() + args.ack_timeout
@@ -69,12 +70,27 @@ def replay(args) -> int:
             while any(p.get_subscription_count() < args.subscribers for p in publishers.values()) \
                     and time.monotonic() < deadline:
                 time.sleep(0.05)  # give late subscribers a chance before the first message goes out
+            task_infos = {}   # lockstep: episode id -> (connection, raw task info) not yet sent
+            info_ids = {c.id for c in conns if split_topic(c.topic)[1] == topics.TASK_INFO} if answer_topics else set()
+            for conn, _stamp, raw in reader.messages(connections=[c for c in conns if c.id in info_ids]):
+                info = deserialize_message(bytes(raw), message_class(conn.msgtype))
+                task_infos.setdefault(info.episode_id, (conn, raw))
             start_wall, start_bag = time.monotonic(), None
             pending = None   # lockstep: the last observation sent, whose answer the next one waits for
             for conn, stamp, raw in reader.messages(connections=conns):
-                if conn.id in answer_topics and pending:
-                    wait_for_answer(*pending)
-                    pending = None
+                if conn.id in info_ids:
+                    info = deserialize_message(bytes(raw), message_class(conn.msgtype))
+                    if task_infos.pop(info.episode_id, None) is None:
+                        continue   # already sent ahead of its episode's first observation
+                if conn.id in answer_topics:
+                    obs = deserialize_message(bytes(raw), message_class(conn.msgtype))
+                    if pending:
+                        wait_for_answer(*pending)
+                        pending = None
+                    if obs.episode_id in task_infos:
+                        info_conn, info_raw = task_infos.pop(obs.episode_id)
+                        publishers[info_conn.id].publish(bytes(info_raw))
+                        sent += 1
                 if args.mode == "timed":
                     start_bag = stamp if start_bag is None else start_bag
                     delay = start_wall + (stamp - start_bag) / 1e9 / args.rate - time.monotonic()
@@ -86,7 +102,7 @@ def replay(args) -> int:
                     pub.wait_for_all_acked(Duration(seconds=args.ack_timeout))
                 sent += 1
                 if conn.id in answer_topics:
-                    pending = (raw, answer_topics[conn.id])
+                    pending = (obs, answer_topics[conn.id])
             if pending:
                 wait_for_answer(*pending)
     except BagError as exc:
