@@ -17,12 +17,13 @@ from era_msgs.msg import Observation as ObservationMsg
 from rclpy.node import Node
 
 from era_ros.contract import convert, topics
+from era_ros.contract.driver import INVALID_PREFIX
 from era_ros.contract.messages import AgentAction
 from era_ros.graph.node_runtime import declare_config, run_node
 from era_ros.agent_framework.response import format_action, format_response, parse_response, to_agent_action
 from sim_node.node import SimNode
 from sim_node.perturbed_expert import MistakeConfig, refused_mistake
-from sim_node.simulator import INVALID_PREFIX, ExpertStep
+from sim_node.simulator import ExpertStep
 
 FIRST_STEP = "This is the first step in the episode, I should start by formulating the first plan:"
 CONTINUE = ("Based on the interaction history and current observation, I am in the middle of the last plan "

@@ -19,9 +19,9 @@ from pybullet_utils.bullet_client import BulletClient
 from era_ros.contract.action_space import Skill
 from era_ros.contract.messages import AgentAction, ObjectState, Observation, SimState, TaskInfo
 from era_ros.contract import subsets
+from era_ros.contract.driver import INVALID_PREFIX, SUCCESS_FEEDBACK
 from sim_node import frames
 
-INVALID_PREFIX = "Last action is invalid."
 
 
 @dataclass
@@ -55,7 +55,6 @@ class Simulator(ABC):
     suite: str
     subsets: tuple[str, ...] = subsets.SUBSETS
     max_steps: int
-    success_feedback: str
 
     def __init__(self, image_size: int = 500, seed: int = 0, gui: bool = False,
                  physics: PhysicsConfig = PhysicsConfig()):
@@ -74,7 +73,11 @@ class Simulator(ABC):
         self.resets = 0
 
     # ------------------------------------------------------------------ the contract
-    def reset(self, subset: str, index: int, split: str = "eval", seed: int = 0) -> tuple[TaskInfo, Observation]:
+    def reset(self, subset: str, index: int, split: str = "eval", seed: int = 0,
+              instruction: str = "") -> tuple[TaskInfo, Observation]:
+        if instruction:
+            raise ValueError("the simulator runs its own tasks: reset with task_id 'subset/index' "
+                             "(free-form instructions are for robot drivers)")
         train_seed = self.seed * 1_000_003 + int(seed)
         episode_seed = subsets.episode_seed(self.suite, subset, index, split, train_seed)
         self._fresh_world()
@@ -160,7 +163,7 @@ class Simulator(ABC):
         self.last_action_valid = reason is None
         self.success = all(self._subgoal_status())
         self.done = self.success or self.step_count >= self.max_steps
-        feedback = self.success_feedback if reason is None else f"{INVALID_PREFIX} {reason}"
+        feedback = SUCCESS_FEEDBACK[self.level] if reason is None else f"{INVALID_PREFIX} {reason}"
         return self._observation(feedback)
 
     def _observation(self, feedback: str) -> Observation:

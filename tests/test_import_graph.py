@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("era_ros", "sim_node", "agent_node", "trainer")
+PACKAGES = ("era_ros", "sim_node", "agent_node", "trainer", "arm_bridge")
 
 
 def imported_packages(path: Path) -> set[str]:
@@ -27,10 +27,11 @@ def imports_of(package: str) -> dict[str, set[str]]:
 
 
 @pytest.mark.parametrize("package, forbidden", [
-    ("era_ros", {"sim_node", "agent_node", "trainer"}),
-    ("agent_node", {"sim_node", "trainer"}),
-    ("trainer", {"sim_node"}),
-    ("sim_node", {"agent_node", "trainer"}),
+    ("era_ros", {"sim_node", "agent_node", "trainer", "arm_bridge"}),
+    ("agent_node", {"sim_node", "trainer", "arm_bridge"}),
+    ("trainer", {"sim_node", "arm_bridge"}),
+    ("sim_node", {"agent_node", "trainer", "arm_bridge"}),
+    ("arm_bridge", {"sim_node", "agent_node", "trainer"}),   # a robot driver, beside the simulator
 ])
 def test_import_rules(package, forbidden):
     offenders = {path: sorted(found & forbidden) for path, found in imports_of(package).items() if found & forbidden}

@@ -13,6 +13,12 @@ from era_ros.contract.action_space import Skill, low_level_violation, skill_viol
 from era_ros.contract.messages import (HIGH, KIND_SKILL, KIND_VECTOR, LOW, AgentAction, Observation, SimState,
                                        TaskInfo)
 
+# The environment feedback wording of the benchmarks (the seed's trajectories): a model trained on one
+# driver's feedback reads another's the same way.
+INVALID_PREFIX = "Last action is invalid."
+SUCCESS_FEEDBACK = {LOW: "Last action was successful.",      # EB-Manipulation
+                    HIGH: "Last action executed successfully."}  # EB-ALFRED
+
 
 class EnvironmentDriver(Protocol):
     """What a simulator or robot must provide; see sim_node for the pybullet implementation."""
@@ -20,8 +26,10 @@ class EnvironmentDriver(Protocol):
     level: str
     suite: str
 
-    def reset(self, subset: str, index: int, split: str = "eval", seed: int = 0) -> tuple[TaskInfo, Observation]:
-        ...
+    def reset(self, subset: str, index: int, split: str = "eval", seed: int = 0,
+              instruction: str = "") -> tuple[TaskInfo, Observation]:
+        """Start episode `index` of `subset`, or, given `instruction` (a reset whose task_id is free text),
+        that task; ValueError / KeyError / IndexError refuse the reset with the exception's message."""
 
     def step(self, action: AgentAction) -> Observation:
         """Execute a structurally valid action (already checked here); preconditions are the driver's."""

@@ -55,15 +55,16 @@ class DriverNode(Node):
 
     # --- reset -------------------------------------------------------------------------------------
     def on_reset(self, request: Reset.Request, response: Reset.Response) -> Reset.Response:
-        subset, index = request.subset, request.index
+        subset, index, instruction = request.subset, request.index, ""
         if request.task_id:
-            subset, _, idx = request.task_id.partition("/")
-            if not idx.lstrip("-").isdigit():
-                response.ok, response.message = False, f"task_id must look like 'subset/index', got '{request.task_id}'"
-                return response
-            index = int(idx)
+            head, _, idx = request.task_id.partition("/")
+            if idx.lstrip("-").isdigit():
+                subset, index = head, int(idx)
+            else:
+                instruction = request.task_id   # free text: the task itself (robot drivers)
         try:
-            self.task, obs = self.driver.reset(subset, index, request.split or "eval", request.seed)
+            self.task, obs = self.driver.reset(subset, index, request.split or "eval", request.seed,
+                                               instruction=instruction)
         except (ValueError, KeyError, IndexError) as exc:
             response.ok, response.message = False, f"reset refused: {exc}"
             self.get_logger().error(response.message)

@@ -28,7 +28,7 @@ from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 SIGNAL_POLL_S = 0.1  # the longest an idle node takes to notice SIGINT/SIGTERM
 _PROJECT = tuple(str(Path(__file__).resolve().parents[2] / package) + os.sep
-                 for package in ("era_ros", "agent_node", "sim_node", "trainer"))
+                 for package in ("era_ros", "agent_node", "sim_node", "trainer", "arm_bridge"))
 _RCLPY = f"{os.sep}rclpy{os.sep}"
 
 

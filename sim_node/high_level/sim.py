@@ -16,7 +16,6 @@ class HighLevelSim(Simulator):
     level = HIGH
     suite = "eb_alfred_pybullet"
     max_steps = 30
-    success_feedback = "Last action executed successfully."
 
     def __init__(self, image_size: int = 500, seed: int = 0, gui: bool = False,
                  house: HouseConfig = HouseConfig(), task_type: str | None = None):

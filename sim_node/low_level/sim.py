@@ -16,7 +16,6 @@ class LowLevelSim(Simulator):
     level = LOW
     suite = "eb_manipulation_pybullet"
     max_steps = 15
-    success_feedback = "Last action was successful."    # EB-Manipulation's wording (seed trajectories)
 
     def __init__(self, image_size: int = 500, seed: int = 0, gui: bool = False,
                  scene: SceneConfig = SceneConfig(), family: str | None = None):
