@@ -7,6 +7,7 @@ user's own script with `AutoProcessor` and `AutoModelForImageTextToText`.
 """
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -19,6 +20,7 @@ from transformers import Qwen2_5_VLForConditionalGeneration
 
 from agent_node.policy import Generation, Policy, Prompt, SamplingOptions, sampling_logprobs
 from era_ros.agent_framework.response import SPECIAL_TOKENS as ERA_TOKENS
+from era_ros.cli.errors import InputError
 
 DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "float16": torch.float16}
 IMAGE_TOKEN = "<|image_pad|>"   # Qwen2.5-VL's image placeholder
@@ -56,10 +58,44 @@ class HFPolicyConfig:
                 "model before EPL), growing the embeddings if needed"})
 
 
+class CheckpointError(InputError):
+    """A model folder that cannot be loaded as it is (missing or damaged files), named with the file."""
+
+
+def check_checkpoint(folder: str | Path) -> None:
+    """Refuse a folder whose weights are missing, truncated or pickled before transformers reads it (its
+    own errors name neither the file nor the cause)."""
+    from safetensors import SafetensorError, safe_open
+
+    folder = Path(folder)
+    if not (folder / "config.json").is_file():
+        raise CheckpointError(f"{folder}: no config.json (not a save_pretrained folder)")
+    index = folder / "model.safetensors.index.json"
+    if index.is_file():
+        try:
+            shards = sorted(set(json.loads(index.read_text())["weight_map"].values()))
+        except (ValueError, KeyError) as exc:
+            raise CheckpointError(f"{index}: unreadable shard index ({exc})") from exc
+    else:
+        shards = ["model.safetensors"]
+    for name in shards:
+        path = folder / name
+        if not path.is_file():
+            pickled = sorted(p.name for p in folder.glob("*.bin"))
+            hint = f" (only pickled weights {', '.join(pickled)}: convert them to safetensors)" if pickled else ""
+            raise CheckpointError(f"{path}: missing{hint}")
+        try:
+            with safe_open(str(path), framework="pt"):
+                pass
+        except (SafetensorError, OSError) as exc:
+            raise CheckpointError(f"{path}: truncated or not a safetensors file ({exc})") from exc
+
+
 class HFPolicy(Policy):
     def __init__(self, cfg: HFPolicyConfig):
         if not cfg.model or not Path(cfg.model).is_dir():
             raise FileNotFoundError(f"model folder {cfg.model!r} not found (create one with `era model init DIR`)")
+        check_checkpoint(cfg.model)
         self.cfg = cfg
         self.device = torch.device(("cuda" if torch.cuda.is_available() else "cpu") if cfg.device == "auto"
                                    else cfg.device)

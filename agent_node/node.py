@@ -6,22 +6,28 @@ Without `policy.model` it uses the embedded tiny default, created once under ERA
 """
 from __future__ import annotations
 
-import collections
-import os
-import sys
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from era_ros.graph.early_stop import stop_quietly_until_running
 
-from era_msgs.msg import Observation as ObservationMsg
-from era_msgs.msg import TaskInfo as TaskInfoMsg
-from rclpy.node import Node
+stop_quietly_until_running("era-agent-node")   # before the imports below, which take seconds
 
-from agent_node.agent import Agent
-from agent_node.hf_backend import HFPolicy, HFPolicyConfig
-from agent_node.policy import SamplingOptions
-from era_ros.contract import convert, topics
-from era_ros.agent_framework.context import ContextConfig
-from era_ros.graph.node_runtime import declare_config, run_node
+import collections  # noqa: E402
+import os  # noqa: E402
+import sys  # noqa: E402
+from dataclasses import dataclass, field, replace  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from era_msgs.msg import AgentAction as AgentActionMsg  # noqa: E402
+from era_msgs.msg import Observation as ObservationMsg  # noqa: E402
+from era_msgs.msg import TaskInfo as TaskInfoMsg  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+from agent_node.agent import Agent  # noqa: E402
+from agent_node.hf_backend import HFPolicy, HFPolicyConfig  # noqa: E402
+from agent_node.policy import SamplingOptions  # noqa: E402
+from era_ros.agent_framework.context import ContextConfig  # noqa: E402
+from era_ros.contract import convert, topics  # noqa: E402
+from era_ros.contract.messages import KIND_NONE  # noqa: E402
+from era_ros.graph.node_runtime import declare_config, run_node  # noqa: E402
 
 
 KEEP_TASKS = 16
@@ -85,9 +91,17 @@ class AgentNode(Node):
         if task is None:  # the latched task info can arrive after the first observation
             self.waiting.setdefault(msg.episode_id, []).append(msg)
             return
+        try:
+            obs = convert.msg_to_observation(msg)
+        except convert.ConversionError as exc:   # a driver's bug: say so, answer, stay up for the next turn
+            self.get_logger().error(f"{msg.episode_id}/{msg.step}: unusable observation: {exc}")
+            self.answered.append((msg.episode_id, msg.step))
+            self.pub.publish(AgentActionMsg(episode_id=msg.episode_id, step=msg.step, kind=KIND_NONE, skill_id=-1,
+                                            parse_ok=False, parse_error=f"unusable observation: {exc}"))
+            return
         if self.agent.task is not task:
             self.agent.start(task)
-        turn = self.agent.act(convert.msg_to_observation(msg))
+        turn = self.agent.act(obs)
         self.answered.append((msg.episode_id, msg.step))
         self.pub.publish(convert.action_to_msg(turn.action, self.get_clock().now().to_msg()))
         g = turn.generation

@@ -37,6 +37,7 @@ from transformers import get_cosine_schedule_with_warmup
 
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import Prompt
+from era_ros.cli.errors import InputError
 from trainer.data_parallel import Processes, init_processes, rng_state, set_rng_state
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, READING, TRAJ_AUG, Sample
 from trainer.shared_prefix import SharedPrefixLM
@@ -151,12 +152,12 @@ class EPLResult:
 def resolve_curriculum(name: str, epochs: Sequence[int] = ()) -> tuple[Stage, ...]:
     known = {**CURRICULA, **PRETRAINING}
     if name not in known:
-        raise ValueError(f"unknown curriculum {name!r}; choose one of {', '.join(known)}")
+        raise InputError(f"unknown curriculum {name!r}; choose one of {', '.join(known)}")
     stages = known[name]
     if not epochs:
         return stages
     if len(epochs) != len(stages):
-        raise ValueError(f"curriculum {name!r} has {len(stages)} stage(s) but {len(epochs)} epoch counts were given")
+        raise InputError(f"curriculum {name!r} has {len(stages)} stage(s) but {len(epochs)} epoch counts were given")
     return tuple(Stage(s.priors, int(e)) for s, e in zip(stages, epochs))
 
 
@@ -173,7 +174,7 @@ def encode_sample(policy: HFPolicy, sample: Sample, max_seq_length: int) -> dict
     length = inputs["input_ids"].shape[1]
     n_prompt = length - len(response_ids)
     if n_prompt >= max_seq_length:
-        raise ValueError(f"prompt of sample (prior {sample.prior}, episode {sample.episode_id!r}, step {sample.step})"
+        raise InputError(f"prompt of sample (prior {sample.prior}, episode {sample.episode_id!r}, step {sample.step})"
                          f" is {n_prompt} tokens, not below max_seq_length {max_seq_length}")
     labels = inputs["input_ids"].clone()
     labels[:, :n_prompt] = IGNORE_INDEX
@@ -333,16 +334,16 @@ def stage_datasets(cfg: EPLConfig, stages: Sequence[Stage], data: Mapping[str, S
     for stage in stages:
         missing = [p for p in stage.priors if not data.get(p)]
         if missing:
-            raise ValueError(f"curriculum {cfg.curriculum!r} needs prior(s) {missing}; the data has "
+            raise InputError(f"curriculum {cfg.curriculum!r} needs prior(s) {missing}; the data has "
                              f"{ {k: len(v) for k, v in data.items()} }")
         datasets.append([s for p in stage.priors for s in data[p]])
     if cfg.batch_size % (cfg.micro_batch_size * world):
-        raise ValueError(f"batch_size {cfg.batch_size} is not a multiple of micro_batch_size "
+        raise InputError(f"batch_size {cfg.batch_size} is not a multiple of micro_batch_size "
                          f"{cfg.micro_batch_size} x {world} process(es)")
     if cfg.loss_reduction not in ("token", "sample"):
-        raise ValueError(f"loss_reduction must be token or sample, not {cfg.loss_reduction!r}")
+        raise InputError(f"loss_reduction must be token or sample, not {cfg.loss_reduction!r}")
     if cfg.bf16 not in ("auto", "on", "off"):
-        raise ValueError(f"bf16 must be auto, on or off, not {cfg.bf16!r}")
+        raise InputError(f"bf16 must be auto, on or off, not {cfg.bf16!r}")
     return datasets
 
 
@@ -357,7 +358,7 @@ def load_resume_state(cfg: EPLConfig, world: int, stage_steps: list[int]) -> tup
     resume_dir = found[-1]
     state = torch.load(resume_dir / STATE_FILE, map_location="cpu", weights_only=True)
     if state["world_size"] != world or state["stage_steps"] != stage_steps:
-        raise ValueError(f"{resume_dir} was written by a run with {state['world_size']} process(es) and stage "
+        raise InputError(f"{resume_dir} was written by a run with {state['world_size']} process(es) and stage "
                          f"steps {state['stage_steps']}; this run has {world} and {stage_steps}")
     return resume_dir, state
 

@@ -36,6 +36,7 @@ from tqdm import tqdm
 
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import SamplingOptions
+from era_ros.cli.errors import InputError
 from trainer.advantages import (ESTIMATORS, TOKEN, TURN, bi_level_gae, final_value, token_level_gae,
                                 turn_advantages_per_token, turn_level_gae)
 from trainer.collect import recording, wait_for_recorder
@@ -331,7 +332,7 @@ def train(cfg: PPOConfig) -> list[dict]:
     if cfg.resume:
         state = torch.load(checkpoint / "trainer_state.pt", weights_only=True)
         if state["world_size"] != procs.world:
-            raise ValueError(f"--resume: {checkpoint} was written by {state['world_size']} process(es), this run "
+            raise InputError(f"--resume: {checkpoint} was written by {state['world_size']} process(es), this run "
                              f"has {procs.world}; the episode split and the random streams depend on it")
         actor_opt.load_state_dict(state["actor_optimizer"])
         critic_opt.load_state_dict(state["critic_optimizer"])

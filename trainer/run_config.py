@@ -13,6 +13,8 @@ from pathlib import Path
 
 import yaml
 
+from era_ros.cli.errors import InputError
+
 REQUIRED = ("model", "out")
 
 
@@ -55,17 +57,17 @@ def read_config_file(path: str | Path, config) -> dict:
     try:
         data = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
-        raise ValueError(f"{path}: cannot read the config file: {exc}") from None
+        raise InputError(f"{path}: cannot read the config file: {exc}") from None
     if data is None:
         return {}
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a mapping of setting: value, got {type(data).__name__}")
+        raise InputError(f"{path}: expected a mapping of setting: value, got {type(data).__name__}")
     fields = {f.name: f for f in dataclasses.fields(config)}
     values = {}
     for key, value in data.items():
         name = str(key).replace("-", "_")
         if name not in fields:
-            raise ValueError(f"{path}: unknown key {key!r}; the settings are: {', '.join(fields)}")
+            raise InputError(f"{path}: unknown key {key!r}; the settings are: {', '.join(fields)}")
         values[name] = _checked(path, key, value, fields[name].default)
     return values
 
@@ -90,7 +92,7 @@ def _checked(path: Path, key: str, value, default):
     else:
         ok = isinstance(value, type(default)) and not (isinstance(value, bool) and not isinstance(default, bool))
     if not ok:
-        raise ValueError(f"{path}: {key!r} must be {_kind(default)}, got {value!r}")
+        raise InputError(f"{path}: {key!r} must be {_kind(default)}, got {value!r}")
     return value
 
 

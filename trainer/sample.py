@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from era_ros.cli.errors import InputError
+
 # Prior names, as in the paper's Table "dataset statistics".
 RAW = "raw"
 TRAJ_AUG = "traj_aug"
@@ -39,7 +41,7 @@ class Sample:
     step: int = -1
 
 
-class SampleFileError(ValueError):
+class SampleFileError(InputError):
     """A sample file that cannot be read; the message names the file, the line and the field."""
 
 

@@ -11,6 +11,8 @@ import os
 import sys
 from importlib.metadata import entry_points
 
+from era_ros.cli.errors import InputError
+
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 
@@ -36,6 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
         return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"era {args.command}: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
 

@@ -42,6 +42,7 @@ class DriverNode(Node):
         self.driver = make_driver(self)
         self.task: TaskInfo | None = None
         self.current: Observation | None = None
+        self.stale = 0   # stale actions in the current turn
         types = topics.message_types()
         self.pubs = {t: self.create_publisher(types[t], t, topics.QOS[t])
                      for t in (topics.OBSERVATION, topics.SIM_STATE, topics.TASK_INFO)}
@@ -49,7 +50,7 @@ class DriverNode(Node):
             self.pubs[topics.CAMERA] = self.create_publisher(Image, topics.CAMERA, topics.QOS[topics.CAMERA])
             self.pubs[topics.OBJECTS] = self.create_publisher(types[topics.OBJECTS], topics.OBJECTS,
                                                               topics.QOS[topics.OBJECTS])
-        self.create_subscription(AgentActionMsg, topics.ACTION, self.on_action, topics.QOS[topics.ACTION])
+        self.create_subscription(AgentActionMsg, topics.ACTION, self.on_action, topics.ACTION_READER_QOS)
         self.create_service(Reset, topics.RESET, self.on_reset)
         self.get_logger().info(f"driver '{self.driver.suite}' ({self.driver.level} level) ready")
 
@@ -97,8 +98,10 @@ class DriverNode(Node):
             self.get_logger().warn("action received before any reset; ignored")
             return
         if (msg.episode_id, msg.step) != (cur.episode_id, cur.step):
-            self.get_logger().warn(f"stale action for {msg.episode_id}/{msg.step} ignored "
-                                   f"(current turn is {cur.episode_id}/{cur.step})")
+            self.stale += 1
+            if self.stale == 1:   # one line per turn: a flood of them must not cost a log line each
+                self.get_logger().warn(f"stale action for {msg.episode_id}/{msg.step} ignored "
+                                       f"(current turn is {cur.episode_id}/{cur.step})")
             return
         if cur.done:
             self.get_logger().warn(f"action for finished episode {cur.episode_id} ignored; call reset")
@@ -117,7 +120,9 @@ class DriverNode(Node):
     def publish_turn(self, obs: Observation):
         """Sim state first, so the reward node has the ground truth when the agent sees the observation."""
         stamp = self.get_clock().now().to_msg()
-        self.current = obs
+        if self.stale > 1:
+            self.get_logger().warn(f"{self.stale} stale actions ignored in turn {self.current.episode_id}/{self.current.step}")
+        self.current, self.stale = obs, 0
         self.pubs[topics.SIM_STATE].publish(convert.sim_state_to_msg(self.driver.sim_state(), stamp))
         msg = convert.observation_to_msg(obs, stamp)
         if self.config.publish_camera:

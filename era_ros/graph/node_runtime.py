@@ -101,6 +101,20 @@ def _declare_fields(node: Node, defaults, prefix: str, declared: dict):
     return dataclasses.replace(defaults, **values)
 
 
+def check_overrides(node: Node, argv: list[str]) -> None:
+    """A parameter given to the node (params file or -p) that it does not declare is a typo that rclpy
+    would ignore in silence; refuse it. rclpy keeps the overrides only in a private attribute."""
+    unknown = sorted(name for name in node._parameter_overrides if not node.has_parameter(name))
+    if unknown:
+        raise ValueError(f"unknown parameter{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} for node "
+                         f"'{node.get_name()}'{given_in(argv)}; the node logs every parameter it declares at start-up")
+
+
+def given_in(argv: list[str]) -> str:
+    files = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--params-file"]
+    return f" (given in {', '.join(files)} or -p)" if files else " (given with -p)"
+
+
 def run_node(make_node: Callable[[], Node | list[Node]], args: list[str] | None, prog: str,
              description: str) -> int:
     """Init rclpy, build the node (or several composed in one process, sharing one executor thread),
@@ -127,8 +141,14 @@ def run_node(make_node: Callable[[], Node | list[Node]], args: list[str] | None,
     nodes: list[Node] = []
     executor = SingleThreadedExecutor()
     try:
-        made = make_node()
-        nodes = made if isinstance(made, list) else [made]
+        try:
+            made = make_node()
+            nodes = made if isinstance(made, list) else [made]
+            for node in nodes:
+                check_overrides(node, argv)
+        except (ValueError, FileNotFoundError) as exc:   # what the node was given cannot work: the user's to fix
+            print(f"{prog}: error: {exc}", file=sys.stderr)
+            return 2
         for node in nodes:
             executor.add_node(node)
         while rclpy.ok() and not stopping:   # the flag too: an interrupt raised inside a __del__ is swallowed
@@ -136,7 +156,7 @@ def run_node(make_node: Callable[[], Node | list[Node]], args: list[str] | None,
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterException as exc:  # a -p or params-file value of the wrong type: the user's to fix
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {exc}{given_in(argv)}", file=sys.stderr)
         return 2
     except Exception:
         if rclpy.ok() and not stopping:

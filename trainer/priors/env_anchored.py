@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from era_ros.bags.reader import Episode
+from era_ros.cli.errors import InputError
 from era_ros.contract.action_space import parse_skill_name
 from era_ros.contract.messages import HIGH, LOW, KIND_SKILL, ObjectState
 from era_ros.agent_framework.visual_description import label, left_to_right
@@ -63,7 +64,7 @@ class Plan:
     actions: tuple[str, ...]
 
 
-class PlanFileError(ValueError):
+class PlanFileError(InputError):
     """A plan file that cannot be read; the message names the file and line."""
 
 
