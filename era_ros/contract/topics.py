@@ -32,12 +32,6 @@ SENSOR_QOS = qos_profile_sensor_data
 # `training_step` counter is durable like task info.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# The readers that act on actions (driver, reward node) keep every action until they took it: a keep-last
-# reader lets a flood of stale actions push the one real action of a turn out of its queue before the
-# node reads it, and the episode stalls (tests/faults: 20,000 stale actions on a loaded machine). A stale
-# action costs the driver one comparison, so the queue drains.
-ACTION_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def message_types():

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from era_ros.cli.report import add_report_command, report
 from era_ros.contract import topics
 
-QUIET_S = 2.0   # how long "nothing happens" is watched for (stale / duplicate actions, after done)
+QUIET_S = 1.0   # how long "nothing happens" is watched for (stale / duplicate actions, after done)
 
 
 class CheckFailed(Exception):

@@ -50,6 +50,8 @@ def test_a_damaged_checkpoint_is_named_by_the_agent_node_and_by_epl(good_model, 
                            capture_output=True, text=True, timeout=120)
     line = one_error_line(agent)
     assert str(folder) in line and says in line
+    if how != "truncated":
+        return   # the trainer loads through the same check: once is enough
     out = tmp_path / "epl_out"
     epl = subprocess.run([sys.executable, "-m", "era_ros.cli", "train", "epl", "--bags", str(REPO / "bags" / "sample_low"),
                           "--curriculum", "raw", "--model", str(folder), "--out", str(out), "--max-steps", "1"],

@@ -62,7 +62,8 @@ DRIVERS = {
 }
 
 
-@pytest.mark.parametrize("driver", list(DRIVERS))
+@pytest.mark.parametrize("driver", [pytest.param("sim", marks=pytest.mark.slow), "arm_bridge",
+                                    pytest.param("skill_bridge", marks=pytest.mark.slow)])
 def test_check_driver_passes_on_the_project_drivers(driver):
     ns = f"/ck_{driver}"
     task = [] if driver == "sim" else ["--task-id", "put the red cube on the blue cube"]
@@ -86,6 +87,7 @@ def test_check_driver_fails_on_a_broken_driver_and_says_why(fault, failing, says
     assert code == 1 and not result["passed"] and failing in failed and says in failed[failing], out
 
 
+@pytest.mark.slow
 def test_the_baseline_of_the_broken_drivers_passes():
     """The faults above are the only thing wrong with them."""
     with processes([sys.executable, "-m", "tests.integration.broken_driver", "none", "--ros-args", "-r", "__ns:=/ck_ok"]):

@@ -70,6 +70,14 @@ def test_a_killed_recorder_loses_at_most_its_flush_period(tmp_path, storage):
     assert result["messages"] == {f"{namespace}/{topics.REWARD}": len(steps)}
     older = sum(t < killed - FLUSH - 0.5 for t in sent)
     assert len(steps) >= older, (len(steps), older)   # at most the last flush period is lost
+    if storage == "mcap":                             # and the independent mcap reader agrees
+        from mcap.reader import make_reader
+        from mcap_ros2.decoder import DecoderFactory
+
+        with open(next(fixed.glob("*.mcap")), "rb") as f:
+            decoded = [m.step for *_, m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()]
+        assert decoded == steps
+    print(f"[fault] recorder ({storage}) killed after {len(sent)} messages: {len(steps)} recovered")
 
 
 def test_a_torn_mcap_file_keeps_its_complete_chunks(tmp_path):
