@@ -223,6 +223,9 @@ def run_checks(probe: DriverProbe, request, action_text: str = "", motion: bool 
                   else f"no observation within {probe.timeout:g} s")
             if obs is None:
                 raise CheckFailed("the driver does not answer actions")
+            if obs.step != 1:
+                raise CheckFailed(f"the driver numbers steps its own way (step {obs.step} after step 0): "
+                                  "the checks that count steps cannot run")
             step = obs.step
         probe.send(episode, step + 5, **unparsable())
         probe.send("not-this-episode", step, **unparsable())

@@ -113,27 +113,30 @@ def launched_pid(tmp_path: Path, ns: str, name: str) -> int:
 def test_a_killed_agent_is_named_by_the_episode_client_and_a_restarted_one_finishes_the_next_episode(tmp_path):
     ns = "/f_agent"
     agent_args = ("tiny_size:=xs", "sampling.max_new_tokens:=8")
-    agent = Node("era-agent-node", ns, *agent_args, home=tmp_path, ready="policy loaded")
-    with running_graph(tmp_path, [SIM, REWARD], namespace=ns) as client:
-        def kill_after_two_turns():
-            agent.wait_for("tokens in", 120, count=2)
-            agent.proc.kill()
-        killer = threading.Thread(target=kill_after_two_turns)
-        killer.start()
-        with pytest.raises(EpisodeError, match=r"waiting for observation after step \d+ of episode low-base-eval-0") as err:
-            client.run_episode("base", 0, turn_timeout=8)
-        killer.join()
-        lost_after = int(re.search(r"after step (\d+)", str(err.value)).group(1))
-        assert lost_after >= 1 and agent.proc.wait() == -signal.SIGKILL
-        # The killed agent's reader stays in discovery until its DDS lease expires, so the reset handshake
-        # would count it as one of the readers to wait for: reset only once the client sees the new one too.
-        readers = client.node.count_subscribers(f"{ns}/{topics.OBSERVATION}")
-        agent = Node("era-agent-node", ns, *agent_args, home=tmp_path, ready="policy loaded")
-        end = time.monotonic() + 30
-        while client.node.count_subscribers(f"{ns}/{topics.OBSERVATION}") <= readers and time.monotonic() < end:
-            time.sleep(0.05)
-        result = client.run_episode("base", 1, turn_timeout=60)
-    agent.stop()
+    agents = [Node("era-agent-node", ns, *agent_args, home=tmp_path, ready="policy loaded")]
+    try:
+        with running_graph(tmp_path, [SIM, REWARD], namespace=ns) as client:
+            def kill_after_two_turns():
+                agents[0].wait_for("tokens in", 120, count=2)
+                agents[0].proc.kill()
+            killer = threading.Thread(target=kill_after_two_turns)
+            killer.start()
+            with pytest.raises(EpisodeError, match=r"waiting for observation after step \d+ of episode low-base-eval-0") as err:
+                client.run_episode("base", 0, turn_timeout=8)
+            killer.join()
+            lost_after = int(re.search(r"after step (\d+)", str(err.value)).group(1))
+            assert lost_after >= 1 and agents[0].proc.wait() == -signal.SIGKILL
+            # The killed agent's reader stays in discovery until its DDS lease expires, so the reset handshake
+            # would count it as one of the readers to wait for: reset only once the client sees the new one too.
+            readers = client.node.count_subscribers(f"{ns}/{topics.OBSERVATION}")
+            agents.append(Node("era-agent-node", ns, *agent_args, home=tmp_path, ready="policy loaded"))
+            end = time.monotonic() + 30
+            while client.node.count_subscribers(f"{ns}/{topics.OBSERVATION}") <= readers and time.monotonic() < end:
+                time.sleep(0.05)
+            result = client.run_episode("base", 1, turn_timeout=60)
+    finally:
+        for agent in agents:
+            agent.stop()
     assert result.steps == 15 and len(result.rewards) == 15   # the untrained agent: 15 refused turns
     print(f"[fault] agent killed after turn {lost_after}: {err.value}; next episode {result.steps} turns, "
           f"{len(result.rewards)} rewards")
