@@ -27,7 +27,7 @@ def signal_in_phase(home, phase: str, sig: signal.Signals, attempt: int) -> None
     ns = f"/sig_{phase}_{sig.name.lower()}_{attempt}"
     agent = Node("era-agent-node", ns, "tiny_size:=xs", "sampling.max_new_tokens:=512", home=home)
     if phase == "loading":
-        time.sleep(random.Random(attempt).uniform(0.2, 2.0))
+        time.sleep(random.Random(attempt).uniform(0.2, 1.2))   # the import alone takes longer
         assert not any("policy loaded" in line for line in agent.lines), "loaded already: not the loading phase"
     else:
         agent.wait_for("policy loaded", 120)
