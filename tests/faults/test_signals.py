@@ -13,6 +13,9 @@ import rclpy
 from tests.faults.test_node_faults import Node, Probe
 
 EXIT_WITHIN_S = 5.0
+# A generation long enough to be still running one second after the turn is offered on any machine: a
+# quiet one writes the tiny model's 512 tokens in 0.8 s, so use most of its 8,192 positions.
+LONG_GENERATION = 7000
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +28,7 @@ def home(tmp_path_factory):
 
 def signal_in_phase(home, phase: str, sig: signal.Signals, attempt: int) -> None:
     ns = f"/sig_{phase}_{sig.name.lower()}_{attempt}"
-    agent = Node("era-agent-node", ns, "tiny_size:=xs", "sampling.max_new_tokens:=512", home=home)
+    agent = Node("era-agent-node", ns, "tiny_size:=xs", f"sampling.max_new_tokens:={LONG_GENERATION}", home=home)
     if phase == "loading":
         time.sleep(random.Random(attempt).uniform(0.2, 1.2))   # the import alone takes longer
         assert not any("policy loaded" in line for line in agent.lines), "loaded already: not the loading phase"
@@ -35,7 +38,7 @@ def signal_in_phase(home, phase: str, sig: signal.Signals, attempt: int) -> None
         rclpy.init()
         probe = Probe(ns)
         probe.offer_turn("sig", 0)
-        time.sleep(1.0)   # well into a 512-token generation
+        time.sleep(1.0)   # the turn arrives and the generation is well under way
         probe.close()
         rclpy.shutdown()
         assert not any("tokens in" in line for line in agent.lines), "the generation ended before the signal"
