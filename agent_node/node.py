@@ -16,10 +16,12 @@ import sys  # noqa: E402
 from dataclasses import dataclass, field, replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from era_msgs.msg import AgentAction as AgentActionMsg  # noqa: E402
 from era_msgs.msg import Observation as ObservationMsg  # noqa: E402
 from era_msgs.msg import TaskInfo as TaskInfoMsg  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
 
 from agent_node.agent import Agent  # noqa: E402
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig  # noqa: E402
@@ -73,6 +75,7 @@ class AgentNode(Node):
         self.answered: collections.deque = collections.deque(maxlen=64)
         self.create_subscription(TaskInfoMsg, topics.TASK_INFO, self.on_task, topics.QOS[topics.TASK_INFO])
         self.create_subscription(ObservationMsg, topics.OBSERVATION, self.on_observation, topics.QOS[topics.OBSERVATION])
+        self.diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.QOS[topics.DIAGNOSTICS])
         # Last: clients take a publisher on `action` to mean the actor is ready to be sent observations.
         self.pub = self.create_publisher(topics.message_types()[topics.ACTION], topics.ACTION, topics.QOS[topics.ACTION])
         self.get_logger().info(f"policy loaded from {model}")
@@ -98,6 +101,7 @@ class AgentNode(Node):
             self.answered.append((msg.episode_id, msg.step))
             self.pub.publish(AgentActionMsg(episode_id=msg.episode_id, step=msg.step, kind=KIND_NONE, skill_id=-1,
                                             parse_ok=False, parse_error=f"unusable observation: {exc}"))
+            self.publish_diagnostics(msg, DiagnosticStatus.ERROR, f"unusable observation: {exc}")
             return
         if self.agent.task is not task:
             self.agent.start(task)
@@ -108,6 +112,17 @@ class AgentNode(Node):
         status = "ok" if turn.action.parse_ok else f"unusable ({turn.action.parse_error})"
         self.get_logger().info(f"{msg.episode_id}/{msg.step}: {len(g.token_ids)} tokens in {g.seconds:.2f} s, "
                                f"prompt {g.prompt_tokens} tokens, action {status}")
+        self.publish_diagnostics(msg, DiagnosticStatus.OK if turn.action.parse_ok else DiagnosticStatus.WARN,
+                                 f"action {status}", prompt_tokens=g.prompt_tokens,
+                                 response_tokens=len(g.token_ids), generate_s=f"{g.seconds:.4f}")
+
+    def publish_diagnostics(self, msg: ObservationMsg, level: bytes, message: str, **figures) -> None:
+        """One status per turn, keyed by episode and step, so a harness can count each turn's input tokens
+        and any ROS diagnostics viewer shows the agent's health."""
+        values = {"episode_id": msg.episode_id, "step": msg.step, "prompt_tokens": 0, **figures}
+        status = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(), message=message,
+                                  values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+        self.diagnostics.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
 
 
 def main(args=None):

@@ -38,8 +38,8 @@ if [ ! -f "$out/epl/config.json" ]; then
     --curriculum "$curriculum" --epochs "$epochs" --lr 3e-3 --max-steps "$steps" --time-budget-s "$budget" \
     --seed "$seed" --save-interval 0 --no-progress --json | tee "$out/epl.log"
 fi
-[ -f "$out/heldout.json" ] || { stamp "evaluate held-out"; $era eval --model "$out/epl" --suite "$level" \
-  --subsets base --episodes 20 --split eval -o "$out/heldout.json"; }
-[ -f "$out/demonstrated.json" ] || { stamp "evaluate demonstrated"; $era eval --model "$out/epl" \
-  --suite "$level" --subsets base --episodes 10 --split train -o "$out/demonstrated.json"; }
+[ -f "$out/heldout/result.json" ] || { stamp "evaluate held-out"; $era eval --model "$out/epl" --suite "$level" \
+  --subsets base --episodes 20 --split eval --out "$out/heldout"; }
+[ -f "$out/demonstrated/result.json" ] || { stamp "evaluate demonstrated"; $era eval --model "$out/epl" \
+  --suite "$level" --subsets base --episodes 10 --split train --out "$out/demonstrated"; }
 stamp done

@@ -19,6 +19,7 @@ REWARD = "reward"
 TASK_INFO = "task_info"
 RESET = "reset"
 TRAINING_STEP = "training_step"   # std_msgs/UInt32, latched: the trainer's update count (reward shaping limit)
+DIAGNOSTICS = "diagnostics"       # diagnostic_msgs/DiagnosticArray: the agent's figures of each turn
 
 TURN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
@@ -29,19 +30,21 @@ SENSOR_QOS = qos_profile_sensor_data
 # say: participants discover each other pair by pair) would otherwise lose the first turns for good.
 # Observations stay volatile: a late agent must not answer old turns. The driver instead holds the first
 # observation back until it matched the readers the resetting client sees (the Reset handshake). The
-# `training_step` counter is durable like task info.
+# `training_step` counter is durable like task info, and so are the agent's per-turn diagnostics (an
+# evaluation reads each turn's input tokens from them).
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def message_types():
     """Topic name -> message class of the contract (imported lazily: era_msgs needs the ROS libraries)."""
+    from diagnostic_msgs.msg import DiagnosticArray
     from era_msgs.msg import AgentAction, ObjectArray, Observation, Reward, SimState, TaskInfo
     from sensor_msgs.msg import Image
 
     return {OBSERVATION: Observation, CAMERA: Image, OBJECTS: ObjectArray, ACTION: AgentAction,
-            SIM_STATE: SimState, REWARD: Reward, TASK_INFO: TaskInfo}
+            SIM_STATE: SimState, REWARD: Reward, TASK_INFO: TaskInfo, DIAGNOSTICS: DiagnosticArray}
 
 
 QOS = {OBSERVATION: TURN_QOS, CAMERA: SENSOR_QOS, OBJECTS: SENSOR_QOS, ACTION: LATCHED_QOS,
-       SIM_STATE: LATCHED_QOS, REWARD: LATCHED_QOS, TASK_INFO: LATCHED_QOS}
+       SIM_STATE: LATCHED_QOS, REWARD: LATCHED_QOS, TASK_INFO: LATCHED_QOS, DIAGNOSTICS: LATCHED_QOS}

@@ -12,8 +12,11 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+from diagnostic_msgs.msg import DiagnosticArray
+from era_msgs.msg import AgentAction as AgentActionMsg
 from era_msgs.msg import Observation as ObservationMsg
 from era_msgs.msg import Reward as RewardMsg
+from era_msgs.msg import SimState as SimStateMsg
 from era_msgs.srv import Reset
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -37,17 +40,46 @@ class EpisodeResult:
     reward_terms: list[tuple[float, float, float]] = field(default_factory=list)  # (success, subgoal, behavior)
     feedback: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+    invalid: int = 0            # turns the driver refused (last_action_valid false), unparsable ones included
+    unparsable: int = 0         # turns whose action had parse_ok false
+    subgoals: int = 0           # subgoal predicates of the task (0: the driver reports none)
+    subgoals_reached: int = 0   # of them, those satisfied at any step of the episode
+    prompt_tokens: list[int] = field(default_factory=list)   # the agent's input tokens per turn (its diagnostics)
+    frames: list = field(default_factory=list, repr=False)   # kept frames: (rgb image, action msg) per turn
 
     @property
     def total_reward(self) -> float:
         return float(sum(self.rewards))
 
+    @property
+    def progress(self) -> float:
+        """Task progress: the fraction of the task's subgoals reached; success alone where it has none."""
+        return 1.0 if self.success else self.subgoals_reached / self.subgoals if self.subgoals else 0.0
+
+    def record(self) -> dict:
+        """One JSON-ready line of the per-episode log (frames left out)."""
+        return {"episode_id": self.episode_id, "subset": self.subset, "index": self.index,
+                "instruction": self.instruction, "success": self.success, "steps": self.steps,
+                "progress": self.progress, "return": self.total_reward, "rewards": self.rewards,
+                "invalid": self.invalid, "unparsable": self.unparsable, "prompt_tokens": self.prompt_tokens,
+                "feedback": self.feedback, "wall_s": self.wall_s}
+
 
 def subset_summary(results: dict[str, list[EpisodeResult]]) -> dict[str, dict]:
-    """Per subset: episodes, successes, success rate and mean return (what collect and eval report)."""
-    return {subset: {"episodes": len(rs), "success": sum(r.success for r in rs),
-                     "success_rate": sum(r.success for r in rs) / len(rs),
-                     "mean_return": sum(r.total_reward for r in rs) / len(rs)} for subset, rs in results.items()}
+    """Per subset: episodes, successes, success rate, mean return, task progress, mean steps, the share of
+    turns refused and unparsable, and input tokens per turn (None when no agent reported them)."""
+    def summary(rs: list[EpisodeResult]) -> dict:
+        turns = max(1, sum(r.steps for r in rs))
+        tokens = [t for r in rs for t in r.prompt_tokens]
+        return {"episodes": len(rs), "success": sum(r.success for r in rs),
+                "success_rate": sum(r.success for r in rs) / len(rs),
+                "mean_return": sum(r.total_reward for r in rs) / len(rs),
+                "progress": sum(r.progress for r in rs) / len(rs), "mean_steps": sum(r.steps for r in rs) / len(rs),
+                "invalid_rate": sum(r.invalid for r in rs) / turns,
+                "unparsable_rate": sum(r.unparsable for r in rs) / turns,
+                "input_tokens": sum(tokens) / len(tokens) if tokens else None}
+
+    return {subset: summary(rs) for subset, rs in results.items()}
 
 
 def _join(namespace: str, name: str) -> str:
@@ -62,15 +94,31 @@ class EpisodeClient:
         self.node = Node(node_name)
         self.observations: queue.Queue = queue.Queue()
         self.rewards: queue.Queue = queue.Queue()
+        self.actions: queue.Queue = queue.Queue()
+        self.sim_states: queue.Queue = queue.Queue()
+        self.diagnostics: queue.Queue = queue.Queue()
         self.reset_client = self.node.create_client(Reset, _join(namespace, topics.RESET))
         self.node.create_subscription(ObservationMsg, _join(namespace, topics.OBSERVATION),
                                       self.observations.put, topics.QOS[topics.OBSERVATION])
         self.node.create_subscription(RewardMsg, _join(namespace, topics.REWARD), self.rewards.put,
                                       topics.QOS[topics.REWARD])
+        self.node.create_subscription(AgentActionMsg, _join(namespace, topics.ACTION), self.actions.put,
+                                      topics.QOS[topics.ACTION])
+        self.node.create_subscription(SimStateMsg, _join(namespace, topics.SIM_STATE), self.sim_states.put,
+                                      topics.QOS[topics.SIM_STATE])
+        self.node.create_subscription(DiagnosticArray, _join(namespace, topics.DIAGNOSTICS),
+                                      self._on_diagnostics, topics.QOS[topics.DIAGNOSTICS])
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        """Keep the agent's per-turn statuses as (episode_id, step, values) with the ids up front."""
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if "episode_id" in values:
+                self.diagnostics.put(TurnStats(values["episode_id"], int(values.get("step", -1)), values))
 
     def _spin(self) -> None:
         try:
@@ -118,44 +166,61 @@ class EpisodeClient:
         return response.observation
 
     def run_episode(self, subset: str, index: int, split: str = "eval", seed: int = 0,
-                    turn_timeout: float = 120.0, with_rewards: bool = True) -> EpisodeResult:
-        """Reset and follow the episode until its last observation (and last reward) arrive."""
-        _drain(self.observations)
-        _drain(self.rewards)
+                    turn_timeout: float = 120.0, with_rewards: bool = True, with_stats: bool = False,
+                    keep_frames: bool = False) -> EpisodeResult:
+        """Reset and follow the episode until its last observation (and last reward) arrive; then take
+        its actions and sim states for the unparsable count and task progress, with ``with_stats`` the
+        agent node's input tokens per turn, and with ``keep_frames`` every frame beside its action."""
+        for q in (self.observations, self.rewards, self.actions, self.sim_states, self.diagnostics):
+            _drain(q)
         start = time.monotonic()
         first = self.reset(subset, index, split, seed)
         episode = first.episode_id
         result = EpisodeResult(episode, subset, index, first.instruction, False, 0)
-        last = first
-        while not last.done:
+        observations = [first]
+        while not observations[-1].done:
+            last = observations[-1]
             obs = self._next(self.observations, episode, turn_timeout, f"observation after step {last.step}")
             if obs.step <= last.step:  # the reset's own observation, also published on the topic
                 continue
             if obs.step != last.step + 1:
                 raise EpisodeError(f"episode {episode}: observation {obs.step} followed {last.step}")
-            last = obs
-            result.feedback.append(last.feedback)
-        result.success, result.steps = bool(last.success), int(last.step)
+            observations.append(obs)
+            result.feedback.append(obs.feedback)
+            result.invalid += not obs.last_action_valid
+        result.success, result.steps = bool(observations[-1].success), int(observations[-1].step)
         if with_rewards:
             while len(result.rewards) < result.steps:
                 r = self._next(self.rewards, episode, turn_timeout, f"reward {len(result.rewards)}")
                 result.rewards.append(r.total)
                 result.reward_terms.append((r.success, r.subgoal, r.behavior))
+        actions = self._per_step(self.actions, episode, range(result.steps), turn_timeout, "action")
+        result.unparsable = sum(not a.parse_ok for a in actions.values())
+        states = self._per_step(self.sim_states, episode, range(result.steps + 1), turn_timeout, "sim state")
+        reached = [any(s.subgoals_satisfied[i] for s in states.values() if len(s.subgoals_satisfied) > i)
+                   for i in range(len(states[0].subgoals))]
+        result.subgoals, result.subgoals_reached = len(reached), sum(reached)
+        if with_stats:
+            stats = self._per_step(self.diagnostics, episode, range(result.steps), turn_timeout, "agent diagnostics")
+            result.prompt_tokens = [int(stats[t].values.get("prompt_tokens", 0)) for t in range(result.steps)]
+        if keep_frames:
+            result.frames = [(obs.image, actions.get(obs.step)) for obs in observations]
         result.wall_s = time.monotonic() - start
         return result
+
+    def _per_step(self, q: queue.Queue, episode: str, steps: range, timeout: float, what: str) -> dict:
+        """The first message of `episode` for each of `steps` (durable topics can repeat one)."""
+        got: dict = {}
+        while not set(steps) <= got.keys():
+            msg = self._next(q, episode, timeout, f"{what} {min(set(steps) - got.keys())}")
+            got.setdefault(msg.step, msg)
+        return got
 
     def run_episodes(self, subsets: Sequence[str], episodes: int, split: str = "eval", first_index: int = 0,
                      on_episode: Callable[[EpisodeResult], None] | None = None) -> dict[str, list[EpisodeResult]]:
         """Episodes first_index .. first_index + episodes - 1 of each subset, in order; ``on_episode`` sees
         each result as it ends (progress lines), the return value groups them by subset."""
-        results: dict[str, list[EpisodeResult]] = {}
-        for subset in subsets:
-            for index in range(first_index, first_index + episodes):
-                result = self.run_episode(subset, index, split)
-                results.setdefault(subset, []).append(result)
-                if on_episode:
-                    on_episode(result)
-        return results
+        return run_spread([self], subsets, episodes, split, first_index, on_episode)
 
     def _next(self, q: queue.Queue, episode: str, timeout: float, what: str):
         deadline = time.monotonic() + timeout
@@ -171,6 +236,55 @@ class EpisodeClient:
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()
+
+
+@dataclass
+class TurnStats:
+    """One turn's diagnostics from the agent node (docs/interfaces.md, `diagnostics`)."""
+    episode_id: str
+    step: int
+    values: dict[str, str]
+
+
+def run_spread(clients: Sequence[EpisodeClient], subsets: Sequence[str], episodes: int, split: str = "eval",
+               first_index: int = 0, on_episode: Callable[[EpisodeResult], None] | None = None,
+               **episode_options) -> dict[str, list[EpisodeResult]]:
+    """The episodes of each subset, shared out among the clients' graphs (one thread per graph, each
+    taking the next episode when its last one ends); grouped by subset in episode order, so the result
+    does not depend on how many graphs ran them. The first error of any graph is raised after the others
+    finished their episode in hand."""
+    jobs: queue.Queue = queue.Queue()
+    for subset in subsets:
+        for index in range(first_index, first_index + episodes):
+            jobs.put((subset, index))
+    done: dict[tuple[str, int], EpisodeResult] = {}
+    errors: list[BaseException] = []
+    lock = threading.Lock()
+
+    def work(client: EpisodeClient) -> None:
+        while not errors:
+            try:
+                subset, index = jobs.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                result = client.run_episode(subset, index, split, **episode_options)
+            except BaseException as exc:   # raised below, in the caller's thread
+                errors.append(exc)
+                return
+            with lock:
+                done[subset, index] = result
+                if on_episode:
+                    on_episode(result)
+
+    threads = [threading.Thread(target=work, args=(c,), daemon=True) for c in clients]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    if errors:
+        raise errors[0]
+    return {subset: [done[subset, i] for i in range(first_index, first_index + episodes)] for subset in subsets}
 
 
 def _drain(q: queue.Queue) -> None:

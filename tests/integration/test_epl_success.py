@@ -1,7 +1,9 @@
 """The claim the demo makes, at test scale: EPL from a recorded bag makes the agent succeed. The xs tiny
 model is fitted to the two low/base demonstrations of the sample bag, then run as the agent node through
-the graph on those same training episodes, beside the untrained model. About 2.5 min on 2 cores; kept in
-the default run because it is the one test of the whole chain bag -> EPL -> agent node -> success."""
+the evaluation harness on those same training episodes, beside the untrained model. Kept in the default
+run because it is the one test of the whole chain bag -> EPL -> agent node -> success; the harness's own
+claims ride on it: two graphs score each episode as one does, and garbage output scores nothing."""
+import json
 from pathlib import Path
 
 from agent_node.tiny_model import init_tiny_model
@@ -22,8 +24,24 @@ def test_epl_model_succeeds_on_its_demonstrations_where_untrained_fails(tmp_path
                              micro_batch_size=10, max_steps=300, save_interval=0, progress=False), {RAW: samples})
     assert result.final_loss < 0.01 * result.first_loss
 
-    runs = {name: evaluate(str(path), "low", ["base"], 2, 112, namespace=f"/test_fit_{name}", split="train",
-                           progress=lambda _: None, workdir=tmp_path / name)["subsets"]["base"]
-            for name, path in (("trained", tmp_path / "epl"), ("untrained", model0))}
-    assert runs["untrained"]["success"] == 0
-    assert runs["trained"]["success"] == 2, runs
+    def run(name, path, namespaces=1, **kw):
+        out = tmp_path / f"{name}_{namespaces}"
+        result = evaluate(str(path), "low", ["base"], 2, 112, namespace=f"/test_fit_{name}_{namespaces}",
+                          split="train", namespaces=namespaces, progress=lambda _: None, workdir=out, out=out, **kw)
+        return result["subsets"]["base"], [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+
+    trained, trained_episodes = run("trained", tmp_path / "epl")
+    untrained, _ = run("untrained", model0)
+    assert untrained["success"] == 0
+    assert trained["success"] == 2, trained
+    assert trained["unparsable_rate"] == 0 and trained["input_tokens"] > 0
+
+    # Greedy decoding, the same episodes over two graphs: every per-episode figure as with one graph.
+    _, spread = run("trained", tmp_path / "epl", namespaces=2)
+    figures = ("success", "steps", "rewards", "invalid", "unparsable", "prompt_tokens", "feedback", "progress")
+    assert [{k: e[k] for k in figures} for e in spread] == [{k: e[k] for k in figures} for e in trained_episodes]
+
+    # Garbage: the untrained model sampling every token at T = 1 never forms an action, and nothing breaks.
+    garbage, episodes = run("garbage", model0, max_new_tokens=32, agent_params={"sampling.temperature": 1.0})
+    assert garbage["success"] == 0 and garbage["unparsable_rate"] == 1.0 and garbage["invalid_rate"] == 1.0
+    assert all(e["steps"] == 15 and len(e["prompt_tokens"]) == 15 for e in episodes)   # ran to the step limit

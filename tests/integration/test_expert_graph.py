@@ -1,24 +1,34 @@
-"""Sim + expert + reward through the real graph succeed on a sample of every subset of both suites, on
-exactly the episodes where the expert alone succeeds: the ROS loop loses nothing."""
-import pytest
+"""The evaluation harness with the scripted expert as the actor, over two graphs at once: it succeeds on a
+sample of every subset of both suites, on exactly the episodes where the expert alone succeeds (the ROS
+loop and the sharing-out lose nothing), and writes its table, per-episode log and a GIF."""
+import json
 
-from sim_node.cli import run_expert
+import pytest
+from PIL import Image
+
 from era_ros.contract.subsets import SUBSETS
+from sim_node.cli import run_expert
 from sim_node.suites import make_simulator
-from tests.integration.graph import running_graph
+from trainer.evaluate import evaluate
 
 INDICES = (0, 1)
 
 
 @pytest.mark.parametrize("suite", ["low", "high"])
-def test_graph_matches_expert_alone(tmp_path, suite):
+def test_the_harness_scores_the_expert_as_the_expert_alone_scores(tmp_path, suite, monkeypatch):
+    monkeypatch.setenv("ERA_HOME", str(tmp_path / "era_home"))
     sim = make_simulator(suite, image_size=64)
     alone = {(s, i): run_expert(sim, s, i) for s in SUBSETS for i in INDICES}
     sim.close()
-    nodes = [{"name": "sim_node", "executable": "era-expert-node", "parameters": {"suite": suite, "image_size": 64}},
-             {"name": "reward_node", "executable": "era-reward-node"}]
-    with running_graph(tmp_path, nodes) as client:
-        graph = {(s, i): client.run_episode(s, i) for s in SUBSETS for i in INDICES}
-    assert {k: (r.success, r.steps) for k, r in graph.items()} == alone
-    assert sum(r.success for r in graph.values()) / len(graph) >= 0.95
-    assert all(len(r.rewards) == r.steps for r in graph.values())
+    result = evaluate("", suite, list(SUBSETS), len(INDICES), 64, namespace=f"/expert_{suite}", actor="expert",
+                      namespaces=2, workdir=tmp_path, out=tmp_path / "eval", gif=1, progress=lambda _: None)
+    lines = [json.loads(line) for line in (tmp_path / "eval" / "episodes.jsonl").read_text().splitlines()]
+    assert {(e["subset"], e["index"]): (e["success"], e["steps"]) for e in lines} == alone
+    assert result["avg"] >= 0.95 and all(len(e["rewards"]) == e["steps"] for e in lines)
+    assert all(e["progress"] == 1.0 for e in lines if e["success"])
+    assert all(v["unparsable_rate"] == 0 and v["input_tokens"] is None for v in result["subsets"].values())
+    assert "| expert |" in (tmp_path / "eval" / "table.md").read_text()
+    gifs = sorted((tmp_path / "eval" / "gifs").glob("*.gif"))
+    assert [g.name for g in gifs] == sorted(f"{s}_0.gif" for s in SUBSETS)
+    with Image.open(gifs[0]) as gif:   # one frame per observation: the reset's and one per step
+        assert gif.n_frames == alone[gifs[0].stem.split("_")[0], 0][1] + 1
