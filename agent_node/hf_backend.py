@@ -24,6 +24,7 @@ from era_ros.cli.errors import InputError
 
 DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "float16": torch.float16}
 IMAGE_TOKEN = "<|image_pad|>"   # Qwen2.5-VL's image placeholder
+VISION_TOKENS = (IMAGE_TOKEN, "<|video_pad|>", "<|vision_start|>", "<|vision_end|>")   # never in a response
 
 
 def load_processor(folder: str | Path) -> PaddleOCRVLProcessor:
@@ -111,6 +112,10 @@ class HFPolicy(Policy):
         if cfg.freeze_vision:
             self.freeze_vision()
         self.eos_ids = self._eos_ids()
+        # A response holding an image placeholder cannot be fed back (the processor would look for an image
+        # for it), so a barely trained model must never sample one: generation and re-scoring drop them.
+        self.suppressed = [i for i in self.tokenizer.convert_tokens_to_ids(VISION_TOKENS)
+                           if i is not None and i != self.tokenizer.unk_token_id]
 
     @property
     def tokenizer(self):
@@ -188,7 +193,7 @@ class HFPolicy(Policy):
         return GenerationConfig(
             max_new_tokens=options.max_new_tokens, do_sample=not options.greedy, repetition_penalty=1.0,
             no_repeat_ngram_size=0, eos_token_id=self.eos_ids, pad_token_id=self.tokenizer.pad_token_id,
-            return_dict_in_generate=True, output_scores=True, **warpers)
+            suppress_tokens=self.suppressed, return_dict_in_generate=True, output_scores=True, **warpers)
 
     def generate(self, prompt: Prompt, options: SamplingOptions | None = None) -> Generation:
         return self.generate_batch([prompt], options)[0]
@@ -239,7 +244,7 @@ class HFPolicy(Policy):
         logits = self.model(**inputs).logits[0, -len(token_ids) - 1:-1]
         ids = torch.as_tensor(list(token_ids), device=logits.device)
         scaled = logits.float() / temperature if temperature > 0 else logits.float()
-        return sampling_logprobs(logits, ids, temperature, top_p), scaled
+        return sampling_logprobs(logits, ids, temperature, top_p, self.suppressed), scaled
 
     def save_pretrained(self, out_dir: str | Path) -> None:
         """Write a folder that HFPolicy loads back (weights, tokenizer with any added tags, processor)."""

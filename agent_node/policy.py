@@ -66,14 +66,17 @@ class Policy(ABC):
 
 
 def sampling_logprobs(logits: torch.Tensor, token_ids: torch.Tensor, temperature: float = 1.0,
-                      top_p: float = 1.0) -> torch.Tensor:
+                      top_p: float = 1.0, suppressed: Sequence[int] = ()) -> torch.Tensor:
     """Log-probs of `token_ids` under the distribution `generate` samples from with these options.
 
-    Mirrors transformers' warpers (temperature first, then nucleus with the most likely token always
-    kept), so a re-scoring pass reproduces the log-probs recorded at rollout time. Greedy options
-    (temperature 0) score under the model's own distribution. logits: (..., T, V); token_ids: (..., T).
+    Mirrors transformers' processors (the `suppressed` tokens removed, then temperature, then nucleus
+    with the most likely token always kept), so a re-scoring pass reproduces the log-probs recorded at
+    rollout time. Greedy options (temperature 0) score under the model's own distribution, less the
+    suppressed tokens. logits: (..., T, V); token_ids: (..., T).
     """
     logits = logits.float()
+    if suppressed:
+        logits = logits.index_fill(-1, torch.as_tensor(list(suppressed), device=logits.device), float("-inf"))
     if temperature > 0:
         logits = logits / temperature
         if top_p < 1.0:

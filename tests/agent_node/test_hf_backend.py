@@ -8,7 +8,7 @@ import torch
 from transformers.generation.logits_process import TemperatureLogitsWarper, TopPLogitsWarper
 
 import agent_node.tiny_model as tiny_model
-from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+from agent_node.hf_backend import VISION_TOKENS, HFPolicy, HFPolicyConfig
 from agent_node.policy import SamplingOptions, sampling_logprobs
 from era_ros.agent_framework.response import SPECIAL_TOKENS, format_response
 
@@ -88,3 +88,19 @@ def test_greedy_scores_under_the_model_distribution():
     ids = logits.argmax(-1)
     torch.testing.assert_close(sampling_logprobs(logits, ids, temperature=0.0, top_p=0.5),
                                logits.log_softmax(-1).gather(-1, ids[:, None])[:, 0])
+
+
+@pytest.mark.parametrize("temperature", [0.0, 1.0])
+def test_a_model_leaning_to_image_placeholders_never_samples_one_and_rescores_what_it_sampled(
+        tiny_model_dir, prompt, temperature):
+    """What happened in a demo's PPO step: a barely trained model sampled <|image_pad|>, and re-scoring the
+    response failed (image tokens 17, features 16). Here the model is pushed hard towards the vision tokens."""
+    policy = HFPolicy(HFPolicyConfig(model=str(tiny_model_dir), device="cpu"))
+    assert len(policy.suppressed) == len(VISION_TOKENS)
+    with torch.no_grad():
+        policy.model.lm_head.weight[policy.suppressed] = policy.model.lm_head.weight.abs().max() * 50
+    g = policy.generate(prompt, SamplingOptions(max_new_tokens=12, temperature=temperature, seed=0))
+    assert len(g.token_ids) > 0 and not set(g.token_ids) & set(policy.suppressed)
+    with torch.no_grad():
+        rescored = policy.response_logprobs(prompt, g.token_ids, temperature)
+    torch.testing.assert_close(rescored, torch.tensor(g.logprobs), atol=1e-4, rtol=1e-4)

@@ -31,7 +31,7 @@ def test_epl_model_succeeds_on_its_demonstrations_where_untrained_fails(tmp_path
         return result["subsets"]["base"], [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
 
     trained, trained_episodes = run("trained", tmp_path / "epl")
-    untrained, _ = run("untrained", model0)
+    untrained, _ = run("untrained", model0, max_new_tokens=64)   # its greedy output runs to any limit
     assert untrained["success"] == 0
     assert trained["success"] == 2, trained
     assert trained["unparsable_rate"] == 0 and trained["input_tokens"] > 0

@@ -43,6 +43,7 @@ def test_two_namespaces_play_batched_turns_with_their_rewards(policy, tmp_path):
     np.testing.assert_allclose(rescored.numpy(), turn.logprobs, atol=1e-4)
 
 
+@pytest.mark.slow   # ~50 s; the default run's sim-node kill is tests/faults/test_node_faults.py
 def test_a_sim_node_killed_mid_rollout_costs_one_retry_and_no_half_episode(policy, tmp_path):
     import re
     import signal

@@ -27,7 +27,7 @@ def run(cmd, out):
     return load_file(str(out))
 
 
-@pytest.mark.parametrize("mean", ["turn_mean", "token_mean"])
+@pytest.mark.parametrize("mean", ["turn_mean", pytest.param("token_mean", marks=pytest.mark.slow)])
 def test_two_processes_take_the_step_of_the_whole_mini_batch(model, tmp_path, mean):
     one = run([sys.executable, str(WORKER), str(model), str(tmp_path / "one.safetensors"), mean],
               tmp_path / "one.safetensors")

@@ -26,7 +26,8 @@ def era(*args, timeout=120):
     return subprocess.run([sys.executable, "-m", "era_ros.cli", *args], capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+# sqlite3 in `make test-slow` only: the default run keeps the storage `era record` writes by default.
+@pytest.mark.parametrize("storage", ["mcap", pytest.param("sqlite3", marks=pytest.mark.slow)])
 def test_a_killed_recorder_loses_at_most_its_flush_period(tmp_path, storage):
     namespace = f"/kill_{storage}"
     bag = tmp_path / "bag"
