@@ -12,7 +12,6 @@ first N episodes of each subset with the agent's action and thought under each f
 """
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import time
@@ -24,7 +23,7 @@ from era_ros.cli.errors import InputError
 from era_ros.cli.report import add_report_command, report
 from era_ros.contract.subsets import SEEN_SUBSETS, SUBSETS, UNSEEN_SUBSETS
 from era_ros.graph.episode_client import EpisodeResult, run_spread, subset_summary
-from era_ros.graph.runner import running_graph
+from era_ros.graph.runner import running_graphs
 
 ACTORS = ("agent", "expert")
 AVERAGES = {"seen": SEEN_SUBSETS, "unseen": UNSEEN_SUBSETS, "avg": SUBSETS}
@@ -71,10 +70,8 @@ def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_si
             write_episode_gif(r, out / "gifs" / f"{r.subset}_{r.index}.gif")
         r.frames = []   # kept for the GIF alone
 
-    with contextlib.ExitStack() as graphs:
-        clients = [graphs.enter_context(running_graph(nodes, f"{namespace}{i if namespaces > 1 else ''}",
-                                                      workdir=workdir, env=threads))
-                   for i in range(namespaces)]
+    names = [f"{namespace}{i}" for i in range(namespaces)] if namespaces > 1 else [namespace]
+    with running_graphs(nodes, names, workdir=workdir, env=threads) as clients:
         started = time.monotonic()
         results = run_spread(clients, subsets, episodes, split, first_index, on_episode,
                              with_stats=actor == "agent", keep_frames=bool(out and gif))

@@ -18,7 +18,7 @@ class Budgets:
     train_episodes: int = field(default=10, metadata={"help": "expert demonstrations (training episodes 0..N-1)"})
     image_size: int = field(default=112, metadata={"help": "camera and model image side in pixels"})
     size: str = field(default="xs", metadata={"help": "tiny model size preset (xs, s, m); the smallest trains fastest"})
-    train_steps: int = field(default=1000, metadata={"help": "EPL optimizer steps per run (full cosine schedule)"})
+    train_steps: int = field(default=800, metadata={"help": "EPL optimizer steps per run (full cosine schedule)"})
     train_budget_s: float = field(default=540.0, metadata={"help": "stop EPL early after this many seconds"})
     batch_size: int = field(default=16, metadata={"help": "EPL batch size"})
     lr: float = field(default=3e-3, metadata={"help": "EPL peak learning rate"})

@@ -27,34 +27,55 @@ def running_graph(nodes: list[dict], namespace: str = "/env0", workdir: str | Pa
     """Yield an EpisodeClient for `namespace` once reset service, actor and reward are up (only the
     driver's reset service with ``driver_only``); stop all nodes on exit and raise GraphError if the
     launcher or any node failed."""
+    with running_graphs(nodes, [namespace], workdir, timeout, env, driver_only) as clients:
+        yield clients[0]
+
+
+@contextlib.contextmanager
+def running_graphs(nodes: list[dict], namespaces: list[str], workdir: str | Path | None = None,
+                   timeout: float = 180.0, env: dict | None = None, driver_only: bool = False):
+    """`nodes` in each namespace, one `era launch` per namespace, all started before any is waited for
+    (their imports and model loads overlap); yields one EpisodeClient per namespace."""
     workdir = Path(workdir or tempfile.mkdtemp(prefix="era-graph-"))
     workdir.mkdir(parents=True, exist_ok=True)
-    graph = workdir / f"graph{namespace.replace('/', '_')}.yaml"
-    graph.write_text(yaml.safe_dump({"nodes": [{"namespace": namespace, **n} for n in nodes]}))
-    log = graph.with_suffix(".log")
-    with open(log, "w") as out:
-        proc = subprocess.Popen([sys.executable, "-u", "-m", "era_ros.cli", "launch", str(graph)],
-                                stdout=out, stderr=subprocess.STDOUT, env={**os.environ, **(env or {})})
+    launched = []
+    for namespace in namespaces:
+        graph = workdir / f"graph{namespace.replace('/', '_')}.yaml"
+        graph.write_text(yaml.safe_dump({"nodes": [{"namespace": namespace, **n} for n in nodes]}))
+        log = graph.with_suffix(".log")
+        with open(log, "w") as out:
+            launched.append((graph, log, subprocess.Popen([sys.executable, "-u", "-m", "era_ros.cli", "launch", str(graph)],
+                                                         stdout=out, stderr=subprocess.STDOUT,
+                                                         env={**os.environ, **(env or {})})))
     own_rclpy = not rclpy.ok()
     if own_rclpy:
         rclpy.init()
-    client = EpisodeClient(namespace, node_name=f"episode_client{namespace.replace('/', '_')}")
-    failure = None
+    clients = []
     try:
-        client.wait_for_graph(timeout, need_reward=not driver_only, need_actor=not driver_only)
-        yield client
+        for namespace in namespaces:
+            clients.append(EpisodeClient(namespace, node_name=f"episode_client{namespace.replace('/', '_')}"))
+            clients[-1].wait_for_graph(timeout, need_reward=not driver_only, need_actor=not driver_only)
+        yield clients
     finally:
-        client.close()
+        for client in clients:
+            client.close()
         if own_rclpy:
             rclpy.try_shutdown()
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=60)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        text = log.read_text()
-        if proc.returncode != 0 or "Traceback" in text:
-            failure = GraphError(f"graph {graph} ended with exit code {proc.returncode}; log {log}:\n{text[-3000:]}")
-    if failure:
-        raise failure
+        failures = [stop(*entry) for entry in launched]
+    failures = [f for f in failures if f]
+    if failures:
+        raise GraphError("\n\n".join(failures))
+
+
+def stop(graph: Path, log: Path, proc: subprocess.Popen) -> str | None:
+    """SIGINT the launcher (it stops its nodes); the failure's description, or None if all ended cleanly."""
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+    text = log.read_text()
+    if proc.returncode != 0 or "Traceback" in text:
+        return f"graph {graph} ended with exit code {proc.returncode}; log {log}:\n{text[-3000:]}"
+    return None
