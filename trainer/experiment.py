@@ -41,7 +41,9 @@ EXPERIMENTS = {
 
 
 def slug(cell: str) -> str:
-    return "".join(c if c.isalnum() else "_" for c in cell).strip("_")
+    """A cell's name as a file and ROS name part: a run of other characters becomes one underscore (a ROS
+    name may not hold two in a row)."""
+    return "_".join("".join(c if c.isalnum() else " " for c in cell).split())
 
 
 def pool(b, work: Path) -> tuple[list[Path], list[str]]:

@@ -9,12 +9,13 @@ import signal
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import rclpy
 import yaml
 
-from era_ros.graph.episode_client import EpisodeClient
+from era_ros.graph.episode_client import EpisodeClient, EpisodeError
 
 
 class GraphError(RuntimeError):
@@ -52,9 +53,9 @@ def running_graphs(nodes: list[dict], namespaces: list[str], workdir: str | Path
         rclpy.init()
     clients = []
     try:
-        for namespace in namespaces:
+        for namespace, (graph, log, proc) in zip(namespaces, launched):
             clients.append(EpisodeClient(namespace, node_name=f"episode_client{namespace.replace('/', '_')}"))
-            clients[-1].wait_for_graph(timeout, need_reward=not driver_only, need_actor=not driver_only)
+            wait_until_up(clients[-1], graph, log, proc, timeout, driver_only)
         yield clients
     finally:
         for client in clients:
@@ -65,6 +66,24 @@ def running_graphs(nodes: list[dict], namespaces: list[str], workdir: str | Path
     failures = [f for f in failures if f]
     if failures:
         raise GraphError("\n\n".join(failures))
+
+
+def wait_until_up(client: EpisodeClient, graph: Path, log: Path, proc: subprocess.Popen, timeout: float,
+                  driver_only: bool) -> None:
+    """Wait for the graph's reset service (and actor and reward node), but end at once with the launcher's
+    log if it exits first: a node that cannot start (a bad parameter, an invalid name) stops the graph."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            client.wait_for_graph(min(2.0, max(0.1, deadline - time.monotonic())), need_reward=not driver_only,
+                                  need_actor=not driver_only)
+            return
+        except EpisodeError:
+            if proc.poll() is not None:
+                raise GraphError(f"graph {graph} stopped before it was up (exit code {proc.returncode}); log "
+                                 f"{log}:\n{log.read_text()[-3000:]}") from None
+            if time.monotonic() > deadline:
+                raise
 
 
 def stop(graph: Path, log: Path, proc: subprocess.Popen) -> str | None:

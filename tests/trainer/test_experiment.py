@@ -25,7 +25,7 @@ def test_the_summary_keeps_each_seed_and_their_mean():
 
 def test_cell_files_are_named_apart():
     names = [slug(c) for cells in EXPERIMENTS.values() for c in cells]
-    assert len(set(names)) == len(names) and all(n.replace("_", "").isalnum() for n in names)
+    assert len(set(names)) == len(names) and all(n.replace("_", "").isalnum() and "__" not in n for n in names)
 
 
 def test_a_rerun_with_every_cell_done_runs_nothing_and_writes_the_tables(tmp_path, capsys):
