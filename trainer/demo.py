@@ -38,11 +38,7 @@ def run(args) -> int:
     data = {p: build_prior(p, episodes) for p in args.priors}
     say(f"   {len(episodes)} episodes -> " + ", ".join(f"{len(v)} {k} samples" for k, v in data.items()))
 
-    model0 = Path(args.model) if args.model else work / "model_init"
-    if not args.model and not (model0 / "config.json").exists():
-        from agent_node.tiny_model import init_tiny_model
-
-        init_tiny_model(model0, size=b.size, image_size=b.image_size, seed=args.seed)
+    model0 = Path(args.model) if args.model else pipeline.initial_model(b, work / "model_init", args.seed)
     if not b.max_new_tokens:
         b.max_new_tokens = pipeline.response_limit(model0, data)
         say(f"   agent response limit: {b.max_new_tokens} tokens (the longest demonstrated response + 25 %)")

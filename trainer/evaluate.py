@@ -117,8 +117,8 @@ def write_outputs(out: Path, result: dict, results: dict[str, list[EpisodeResult
                 f.write(json.dumps(r.record()) + "\n")
 
 
-def _percent(value) -> str:
-    return "n/a" if value is None else f"{value:.0%}"
+def percent(value, missing: str = "n/a") -> str:
+    return missing if value is None else f"{value:.0%}"
 
 
 def agent_parameters(pairs: list[str]) -> dict:
@@ -137,11 +137,11 @@ def run(args) -> int:
     result = evaluate(args.model, args.suite, args.subsets, args.episodes, args.image_size,
                       max_new_tokens=args.max_new_tokens, first_index=args.first_index, split=args.split,
                       namespaces=args.namespaces, actor=args.actor, agent_params=params, out=args.out, gif=args.gif)
-    rows = [[s, v["episodes"], v["success"], _percent(v["success_rate"]), _percent(v["progress"]),
-             f"{v['mean_steps']:.1f}", _percent(v["invalid_rate"]), _percent(v["unparsable_rate"]),
+    rows = [[s, v["episodes"], v["success"], percent(v["success_rate"]), percent(v["progress"]),
+             f"{v['mean_steps']:.1f}", percent(v["invalid_rate"]), percent(v["unparsable_rate"]),
              "n/a" if v["input_tokens"] is None else f"{v['input_tokens']:.0f}", f"{v['mean_return']:+.1f}"]
             for s, v in result["subsets"].items()]
-    rows += [[f"({k} average)", "", "", _percent(result[k])] + [""] * 6 for k in AVERAGES if k in result]
+    rows += [[f"({k} average)", "", "", percent(result[k])] + [""] * 6 for k in AVERAGES if k in result]
     report(f"Evaluation of {result['model']} ({args.suite} level, {args.split} episodes) over {args.namespaces} "
            f"graph(s): {result['turns']} turns at {result['turns_per_s']:.2f} turns/s, {result['wall_s']:.0f} s in all",
            ["subset", "episodes", "success", "rate", "progress", "steps", "refused", "unparsable", "input tok",

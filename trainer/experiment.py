@@ -71,11 +71,7 @@ def run_cell(name: str, settings: dict, b, work: Path, seed: int, say) -> dict:
     from trainer.epl_cli import samples_from_bags
 
     cell = work / "cells" / f"{slug(name)}_s{seed}"
-    model0 = work / f"model_init_s{seed}"
-    if not (model0 / "config.json").exists():
-        from agent_node.tiny_model import init_tiny_model
-
-        init_tiny_model(model0, size=b.size, image_size=b.image_size, seed=seed)
+    model0 = pipeline.initial_model(b, work / f"model_init_s{seed}", seed)
     progress = lambda line: say("   " + line)  # noqa: E731
     if "curriculum" in settings:   # priors: EPL of a fresh model, then evaluation
         bags, plans = [work / "demos"], []
@@ -148,12 +144,9 @@ def plot(path: Path, title: str, rows: dict[str, dict]) -> None:
     fig.savefig(path, dpi=110)
 
 
-def percent(value) -> str:
-    return "" if value is None else f"{value:.0%}"
-
-
 def run(args) -> int:
     from trainer import pipeline
+    from trainer.evaluate import percent
     from trainer.run_config import config_from_args
 
     if args.name not in EXPERIMENTS:
@@ -169,11 +162,7 @@ def run(args) -> int:
     if not b.max_new_tokens:
         from trainer.epl_cli import samples_from_bags
 
-        model0 = work / "model_init_s0"
-        if not (model0 / "config.json").exists():
-            from agent_node.tiny_model import init_tiny_model
-
-            init_tiny_model(model0, size=b.size, image_size=b.image_size, seed=0)
+        model0 = pipeline.initial_model(b, work / "model_init_s0", 0)
         b.max_new_tokens = pipeline.response_limit(model0, samples_from_bags([work / "demos"], [], "traj_aug"))
     cells: dict[str, dict[int, dict]] = {}
     for seed in args.seeds:
@@ -191,7 +180,7 @@ def run(args) -> int:
     (work / "table.md").write_text(f"{title}\n\n" + markdown(args.name, rows))
     plot(work / "plot.png", title, rows)
     report(f"{title}; results in {work}", [args.name, "seeds", "demonstrated", "held-out", "input tokens"],
-           [[c, len(r["seeds"]), percent(r["seen"]["mean"]), percent(r["eval"]["mean"]),
+           [[c, len(r["seeds"]), percent(r["seen"]["mean"], ""), percent(r["eval"]["mean"], ""),
              "" if r["input_tokens"] is None else round(r["input_tokens"])] for c, r in rows.items()],
            {"experiment": args.name, "cells": rows, "out": str(work)}, args.json)
     return 0

@@ -52,6 +52,15 @@ def collect_demonstrations(b: Budgets, out: Path, namespace: str = "/pipeline_co
     return json.loads(done.read_text())
 
 
+def initial_model(b: Budgets, out: Path, seed: int) -> Path:
+    """The fresh tiny model every run of a seed starts from, built once at `out`."""
+    if not (out / "config.json").exists():
+        from agent_node.tiny_model import init_tiny_model
+
+        init_tiny_model(out, size=b.size, image_size=b.image_size, seed=seed)
+    return out
+
+
 def response_limit(model: Path, data: dict) -> int:
     """The longest demonstrated response + 25 %: a limit below it cuts every such turn off before its action."""
     from transformers import AutoTokenizer
