@@ -26,7 +26,6 @@ def run(args) -> int:
     from trainer.run_config import config_from_args
 
     b = config_from_args(pipeline.Budgets, args)
-    b.seen_episodes = min(b.seen_episodes, b.train_episodes)  # only demonstrated episodes are "seen"
     work = Path(args.workdir or f"runs/demo_{time.strftime('%Y%m%d_%H%M%S')}")
     work.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
@@ -45,7 +44,7 @@ def run(args) -> int:
     trained = {}
     for prior in args.priors:
         say(f"2/4 EPL on the {prior} prior: {b.train_steps} steps (budget {b.train_budget_s:.0f} s)")
-        trained[prior] = r = pipeline.epl(b, model0, prior, data, work / f"epl_{prior}", args.seed)
+        trained[prior] = r = pipeline.epl(b, model0, prior, lambda: data, work / f"epl_{prior}", args.seed)
         say(f"   loss {r['first_loss']:.3f} -> {r['final_loss']:.3f} in {r['steps']} steps "
             f"({r['seconds']:.0f} s, {r['samples_per_second']:.1f} samples/s)")
 

@@ -78,11 +78,11 @@ def run_cell(name: str, settings: dict, b, work: Path, seed: int, say) -> dict:
         if "env_anc" in settings["curriculum"]:
             extra_bags, plans = pool(b, work)
             bags += extra_bags
-        data = samples_from_bags(bags, [], settings["curriculum"], plans)
-        fitted = pipeline.epl(b, model0, settings["curriculum"], data, cell / "epl", seed)
+        fitted = pipeline.epl(b, model0, settings["curriculum"],
+                              lambda: samples_from_bags(bags, [], settings["curriculum"], plans), cell / "epl", seed)
         return {"epl": fitted, **pipeline.seen_and_heldout(b, str(cell / "epl"), cell, f"/exp_{slug(name)}_s{seed}", progress)}
     base = work / f"epl_raw_s{seed}"   # the context and RL cells share one EPL model per seed
-    pipeline.epl(b, model0, "raw", samples_from_bags([work / "demos"], [], "raw"), base, seed)
+    pipeline.epl(b, model0, "raw", lambda: samples_from_bags([work / "demos"], [], "raw"), base, seed)
     if any(k.startswith("context.") for k in settings):
         return pipeline.seen_and_heldout(b, str(base), cell, f"/exp_{slug(name)}_s{seed}", progress, agent_params=settings)
     actor, rows = pipeline.ppo(b, base, cell / "ppo", seed, **settings)
@@ -152,10 +152,8 @@ def run(args) -> int:
     if args.name not in EXPERIMENTS:
         raise InputError(f"unknown experiment '{args.name}' (choose from {', '.join(EXPERIMENTS)})")
     b = config_from_args(pipeline.Budgets, args)
-    b.seen_episodes = min(b.seen_episodes, b.train_episodes)
     work = Path(args.out) / args.name
     work.mkdir(parents=True, exist_ok=True)
-    (work / "budgets.json").write_text(json.dumps(asdict(b), indent=2) + "\n")
     start = time.monotonic()
     say = lambda text: print(f"[experiment {args.name} {time.monotonic() - start:5.0f} s] {text}", flush=True)  # noqa: E731
     pipeline.collect_demonstrations(b, work / "demos", namespace="/exp_collect")

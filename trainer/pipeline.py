@@ -4,6 +4,7 @@ is already on disk, so an interrupted run picks up where it stopped."""
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,6 +42,10 @@ class Budgets:
                 "turn is cut off before its action)"})
 
 
+    def __post_init__(self):
+        self.seen_episodes = min(self.seen_episodes, self.train_episodes)   # only demonstrated episodes are "seen"
+
+
 def collect_demonstrations(b: Budgets, out: Path, namespace: str = "/pipeline_collect") -> dict:
     """The expert's demonstrations of training episodes 0..N-1, recorded to the bag `out`."""
     from trainer.collect import collect
@@ -70,8 +75,9 @@ def response_limit(model: Path, data: dict) -> int:
     return longest + longest // 4
 
 
-def epl(b: Budgets, model: Path, curriculum: str, data: dict, out: Path, seed: int) -> dict:
-    """EPL of `model` on the curriculum's priors; {first_loss, final_loss, steps, seconds}."""
+def epl(b: Budgets, model: Path, curriculum: str, data: Callable[[], dict], out: Path, seed: int) -> dict:
+    """EPL of `model` on the curriculum's priors; {first_loss, final_loss, steps, seconds}. `data` builds
+    the {prior: samples} only when the run is not already on disk (reading bags takes a while)."""
     from trainer.epl import EPLConfig, resolve_curriculum, train
 
     done = out / "epl_result.json"
@@ -79,7 +85,8 @@ def epl(b: Budgets, model: Path, curriculum: str, data: dict, out: Path, seed: i
         priors = {p for stage in resolve_curriculum(curriculum) for p in stage.priors}
         cfg = EPLConfig(model=str(model), out=str(out), curriculum=curriculum, lr=b.lr, batch_size=b.batch_size,
                         max_steps=b.train_steps, time_budget_s=b.train_budget_s, seed=seed, save_interval=0)
-        r = train(cfg, {p: data[p] for p in priors})
+        samples = data()
+        r = train(cfg, {p: samples[p] for p in priors})
         done.write_text(json.dumps({"first_loss": r.first_loss, "final_loss": r.final_loss, "steps": r.steps,
                                     "seconds": r.seconds, "samples_per_second": r.samples_per_second}))
     return json.loads(done.read_text())
