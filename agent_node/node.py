@@ -29,6 +29,7 @@ from agent_node.policy import SamplingOptions  # noqa: E402
 from era_ros.agent_framework.context import ContextConfig  # noqa: E402
 from era_ros.contract import convert, topics  # noqa: E402
 from era_ros.contract.messages import KIND_NONE  # noqa: E402
+from era_ros.graph.action_resend import RESEND_S, ActionResender  # noqa: E402
 from era_ros.graph.node_runtime import declare_config, run_node  # noqa: E402
 
 
@@ -61,6 +62,9 @@ class AgentNodeConfig:
         "help": "decoding of each turn's response; greedy by default"})
     context: ContextConfig = field(default_factory=ContextConfig, metadata={
         "help": "what of the past enters interaction_history; ERA's self-summarization by default"})
+    action_resend_s: float = field(default=RESEND_S, metadata={
+        "help": "send a turn's action again after this many seconds without the next observation (a lost "
+                "message must not stall the episode); 0: never"})
 
 
 class AgentNode(Node):
@@ -77,7 +81,8 @@ class AgentNode(Node):
         self.create_subscription(ObservationMsg, topics.OBSERVATION, self.on_observation, topics.QOS[topics.OBSERVATION])
         self.diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.QOS[topics.DIAGNOSTICS])
         # Last: clients take a publisher on `action` to mean the actor is ready to be sent observations.
-        self.pub = self.create_publisher(topics.message_types()[topics.ACTION], topics.ACTION, topics.QOS[topics.ACTION])
+        self.pub = ActionResender(self, self.create_publisher(topics.message_types()[topics.ACTION], topics.ACTION,
+                                                             topics.QOS[topics.ACTION]), cfg.action_resend_s)
         self.get_logger().info(f"policy loaded from {model}")
 
     def on_task(self, msg: TaskInfoMsg) -> None:
@@ -88,6 +93,7 @@ class AgentNode(Node):
             self.on_observation(obs)
 
     def on_observation(self, msg: ObservationMsg) -> None:
+        self.pub.observed(msg.episode_id, msg.step)
         if msg.done or (msg.episode_id, msg.step) in self.answered:
             return
         task = self.tasks.get(msg.episode_id)

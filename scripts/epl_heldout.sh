@@ -7,7 +7,8 @@
 #   scripts/epl_heldout.sh high runs/epl_high 150 300 1600 2400 env_anc+traj_aug 1,6 0
 #
 # POOL: task plans (high) or fresh scenes (low) for the environment-anchored priors, drawn from training
-# episodes after the demonstrated ones. ERA=path/to/era picks another entry point.
+# episodes after the demonstrated ones. ERA=path/to/era picks another entry point; EPL_ARGS adds flags to
+# `era train epl` (EPL_ARGS=--no-freeze-vision trains the vision tower).
 set -euo pipefail
 level=$1 out=$2 demos=${3:-150} pool=${4:-300} steps=${5:-1600} budget=${6:-2400}
 curriculum=${7:-env_anc+traj_aug} epochs=${8:-1,6} seed=${9:-0}
@@ -36,7 +37,7 @@ if [ ! -f "$out/epl/config.json" ]; then
   stamp "EPL $curriculum"
   $era train epl --bags "${bags[@]}" "${pool_args[@]}" --model "$out/init" --out "$out/epl" \
     --curriculum "$curriculum" --epochs "$epochs" --lr 3e-3 --max-steps "$steps" --time-budget-s "$budget" \
-    --seed "$seed" --save-interval 0 --no-progress --json | tee "$out/epl.log"
+    --seed "$seed" --save-interval 0 --no-progress ${EPL_ARGS:-} --json | tee "$out/epl.log"
 fi
 [ -f "$out/heldout/result.json" ] || { stamp "evaluate held-out"; $era eval --model "$out/epl" --suite "$level" \
   --subsets base --episodes 20 --split eval --out "$out/heldout"; }

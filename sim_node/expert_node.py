@@ -19,6 +19,7 @@ from rclpy.node import Node
 from era_ros.contract import convert, topics
 from era_ros.contract.driver import INVALID_PREFIX
 from era_ros.contract.messages import AgentAction
+from era_ros.graph.action_resend import RESEND_S, ActionResender
 from era_ros.graph.node_runtime import declare_config, run_node
 from era_ros.agent_framework.response import format_action, format_response, parse_response, to_agent_action
 from sim_node.node import SimNode
@@ -61,10 +62,12 @@ class ExpertNode(Node):
         self.rng = random.Random()
         self.answered: tuple[str, int] | None = None
         self.sent = ""      # the text of the last action sent, which a refusal's repair cites
-        self.pub = self.create_publisher(topics.message_types()[topics.ACTION], topics.ACTION, topics.QOS[topics.ACTION])
+        self.pub = ActionResender(self, self.create_publisher(topics.message_types()[topics.ACTION], topics.ACTION,
+                                                             topics.QOS[topics.ACTION]), RESEND_S)
         self.create_subscription(ObservationMsg, topics.OBSERVATION, self.on_observation, topics.QOS[topics.OBSERVATION])
 
     def on_observation(self, msg: ObservationMsg) -> None:
+        self.pub.observed(msg.episode_id, msg.step)
         sim = self.sim_node.driver
         if msg.done or self.answered == (msg.episode_id, msg.step) or sim.info is None \
                 or msg.episode_id != sim.info.episode_id or msg.step != sim.step_count:

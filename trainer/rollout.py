@@ -35,6 +35,7 @@ from era_ros.agent_framework.response import parse_response, to_agent_action
 from era_ros.agent_framework.turn_prompt import TurnPrompts
 from era_ros.contract import convert, topics
 from era_ros.contract.messages import AgentAction, Observation, TaskInfo
+from era_ros.graph.action_resend import RESEND_S, ActionResender
 from era_ros.graph.episode_client import EpisodeClient, EpisodeError
 from era_ros.graph.runner import GraphError, running_graph
 
@@ -93,8 +94,8 @@ class RolloutEnv:
                                  topics.QOS[topics.OBSERVATION])
         node.create_subscription(RewardMsg, _join(ns, topics.REWARD), self.rewards.put, topics.QOS[topics.REWARD])
         node.create_subscription(TaskInfoMsg, _join(ns, topics.TASK_INFO), self._on_task, topics.QOS[topics.TASK_INFO])
-        self.actions = node.create_publisher(topics.message_types()[topics.ACTION], _join(ns, topics.ACTION),
-                                             topics.QOS[topics.ACTION])
+        self.actions = ActionResender(node, node.create_publisher(
+            topics.message_types()[topics.ACTION], _join(ns, topics.ACTION), topics.QOS[topics.ACTION]), RESEND_S)
         self.training_step = node.create_publisher(UInt32, _join(ns, topics.TRAINING_STEP), topics.LATCHED_QOS)
         self.node = node
         self.prompts = TurnPrompts(context)
@@ -147,6 +148,7 @@ class RolloutEnv:
         try:
             while True:
                 obs = convert.msg_to_observation(self.observations.get_nowait())
+                self.actions.observed(obs.episode_id, obs.step)
                 if obs.episode_id == self.episode.episode_id and obs.step == expected:
                     self.current, self.progress = obs, time.monotonic()
                     self.last_seen = f"observation {obs.step} of {obs.episode_id}"

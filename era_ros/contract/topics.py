@@ -24,16 +24,19 @@ DIAGNOSTICS = "diagnostics"       # diagnostic_msgs/DiagnosticArray: the agent's
 TURN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 SENSOR_QOS = qos_profile_sensor_data
-# Durable (transient local, the last 10 kept): a reader that discovery matches late still receives what
-# it missed. Task info needs it so late joiners learn the skill set; sim states, actions and rewards need
-# it because a reader matched a moment after an episode started (the reward node by the agent's writer,
-# say: participants discover each other pair by pair) would otherwise lose the first turns for good.
-# Observations stay volatile: a late agent must not answer old turns. The driver instead holds the first
-# observation back until it matched the readers the resetting client sees (the Reset handshake). The
-# `training_step` counter is durable like task info, and so are the agent's per-turn diagnostics (an
-# evaluation reads each turn's input tokens from them).
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Durable (transient local): a reader that discovery matches late still receives the last DURABLE_DEPTH
+# messages it missed. Task info needs it so late joiners learn the skill set; sim states, actions and
+# rewards because a reader matched a moment after an episode started (the reward node by the agent's
+# writer, say: participants discover each other pair by pair) would otherwise lose the first turns for
+# good. The depth is longer than any episode (30 turns at the high level, 15 at the low), so however late
+# in an episode the match comes, every turn of it is still there. Observations stay volatile: a late agent
+# must not answer old turns. The driver instead holds the first observation back until it matched the
+# readers the resetting client sees (the Reset handshake). The `training_step` counter is durable like
+# task info, and so are the agent's per-turn diagnostics (an evaluation reads each turn's input tokens
+# from them).
+DURABLE_DEPTH = 100
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DURABLE_DEPTH,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def message_types():

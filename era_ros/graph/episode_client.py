@@ -190,10 +190,10 @@ class EpisodeClient:
             result.invalid += not obs.last_action_valid
         result.success, result.steps = bool(observations[-1].success), int(observations[-1].step)
         if with_rewards:
-            while len(result.rewards) < result.steps:
-                r = self._next(self.rewards, episode, turn_timeout, f"reward {len(result.rewards)}")
-                result.rewards.append(r.total)
-                result.reward_terms.append((r.success, r.subgoal, r.behavior))
+            rewards = self._per_step(self.rewards, episode, range(result.steps), turn_timeout, "reward of step")
+            result.rewards = [rewards[t].total for t in range(result.steps)]
+            result.reward_terms = [(rewards[t].success, rewards[t].subgoal, rewards[t].behavior)
+                                   for t in range(result.steps)]
         actions = self._per_step(self.actions, episode, range(result.steps), turn_timeout, "action")
         result.unparsable = sum(not a.parse_ok for a in actions.values())
         states = self._per_step(self.sim_states, episode, range(result.steps + 1), turn_timeout, "sim state")

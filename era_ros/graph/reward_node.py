@@ -18,7 +18,6 @@ from era_ros.graph.node_runtime import declare_config, run_node
 from era_ros.agent_framework.reward import RewardConfig, RewardTracker
 
 
-
 class RewardNode(Node):
     def __init__(self):
         super().__init__("reward_node")
@@ -26,6 +25,8 @@ class RewardNode(Node):
         self.tracker = RewardTracker(self.config)
         self.training_step = 0
         self.episode = ""
+        self.rewarded: set[int] = set()   # steps of this episode whose reward went out
+        self.last_step = 0                # the highest sim-state step of this episode seen
         self.states: dict[tuple[str, int], object] = {}
         self.actions: dict[tuple[str, int], object] = {}
         self.done: set[str] = set()
@@ -42,6 +43,8 @@ class RewardNode(Node):
         if state.step == 0:
             self.start_episode(state)
         self.states[(state.episode_id, state.step)] = state
+        if state.episode_id == self.episode:
+            self.last_step = max(self.last_step, state.step)
         self.try_reward(state.episode_id, state.step - 1)
 
     def on_action(self, msg: AgentActionMsg) -> None:
@@ -50,6 +53,11 @@ class RewardNode(Node):
         self.try_reward(action.episode_id, action.step)
 
     def start_episode(self, initial) -> None:
+        missing = [t for t in range(self.last_step) if t not in self.rewarded]
+        if self.rewarded and missing:   # said once, so a lost reward is named instead of only timed out on
+            self.get_logger().warning(f"episode {self.episode} ended with no reward for steps {missing}: their "
+                                      f"action or a sim state never arrived (or it was reset mid-turn)")
+        self.rewarded, self.last_step = set(), 0
         self.tracker.reset(initial, self.training_step)
         self.episode = initial.episode_id
         keep = {initial.episode_id}
@@ -67,6 +75,7 @@ class RewardNode(Node):
         reward = self.tracker.step(prev, cur, action)
         self.pub.publish(convert.reward_to_msg(reward, self.get_clock().now().to_msg()))
         del self.states[key], self.actions[key]
+        self.rewarded.add(step)
         if reward.done:
             self.done.add(episode)
         self.get_logger().debug(f"{episode}/{step}: r={reward.total:+.2f} ({reward.detail})")

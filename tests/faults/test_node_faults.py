@@ -239,7 +239,6 @@ time.sleep(2.0)
 """
 
 
-@pytest.mark.slow   # stalls now and then on a loaded machine, cause not found (docs/results.md, faults)
 def test_a_storm_of_stale_actions_changes_nothing_in_the_episode(tmp_path):
     ns = "/f_storm"
     with running_graph(tmp_path, [EXPERT, REWARD], namespace=ns) as client:

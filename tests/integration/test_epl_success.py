@@ -21,7 +21,7 @@ def test_epl_model_succeeds_on_its_demonstrations_where_untrained_fails(tmp_path
     samples = build_prior(RAW, episodes)
     model0 = init_tiny_model(tmp_path / "init", size="xs", image_size=112, seed=0)
     result = train(EPLConfig(model=str(model0), out=str(tmp_path / "epl"), curriculum=RAW, lr=3e-3, batch_size=10,
-                             micro_batch_size=10, max_steps=300, save_interval=0, progress=False), {RAW: samples})
+                             micro_batch_size=10, max_steps=200, save_interval=0, progress=False), {RAW: samples})
     assert result.final_loss < 0.01 * result.first_loss
 
     def run(name, path, namespaces=1, **kw):
