@@ -23,7 +23,7 @@ from era_ros.cli.errors import InputError
 from era_ros.cli.report import add_report_command, report
 from era_ros.contract.subsets import SEEN_SUBSETS, SUBSETS, UNSEEN_SUBSETS
 from era_ros.graph.episode_client import EpisodeResult, run_spread, subset_summary
-from era_ros.graph.runner import running_graphs
+from era_ros.graph.runner import attached_graphs, running_graphs
 
 ACTORS = ("agent", "expert")
 AVERAGES = {"seen": SEEN_SUBSETS, "unseen": UNSEEN_SUBSETS, "avg": SUBSETS}
@@ -43,11 +43,14 @@ def graph_nodes(actor: str, suite: str, image_size: int, agent_params: dict) -> 
 def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_size: int = 112,
              namespace: str = "/eval", max_new_tokens: int | None = None, first_index: int = 0, progress=print,
              workdir: str | Path | None = None, split: str = "eval", namespaces: int = 1, actor: str = "agent",
-             agent_params: dict | None = None, out: str | Path | None = None, gif: int = 0) -> dict:
+             agent_params: dict | None = None, out: str | Path | None = None, gif: int = 0,
+             attach: list[str] | None = None) -> dict:
     """Run `episodes` episodes of each subset over `namespaces` graphs; model "" is the untrained embedded
     default. ``split="train"`` replays the training episodes (the layouts `era collect` recorded for EPL),
     which measures what the model learned from its demonstrations apart from how it generalises.
-    ``agent_params`` are further agent node parameters (``{"sampling.temperature": 1.0}``)."""
+    ``agent_params`` are further agent node parameters (``{"sampling.temperature": 1.0}``). ``attach``
+    names graphs already running, here or on other hosts, to drive instead of starting any: their actor
+    and model are whatever they were started with (``model`` then only names them in the report)."""
     if actor not in ACTORS:
         raise InputError(f"unknown actor '{actor}' (choose from {', '.join(ACTORS)})")
     if namespaces < 1 or episodes < 1:
@@ -58,7 +61,8 @@ def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_si
     nodes = graph_nodes(actor, suite, image_size, agent)
     # The cores shared out among the graphs' models: oversubscribed torch threads slow every one of them.
     threads = {"OMP_NUM_THREADS": str(max(1, len(os.sched_getaffinity(0)) // namespaces))}
-    name = "expert" if actor == "expert" else Path(model).name or "untrained"
+    label = "expert" if actor == "expert" else model or ("attached " + " ".join(attach) if attach else "untrained")
+    name = Path(label).name if model else label
     out = Path(out) if out else None
     start = time.monotonic()
 
@@ -71,15 +75,16 @@ def evaluate(model: str, suite: str, subsets: list[str], episodes: int, image_si
         r.frames = []   # kept for the GIF alone
 
     names = [f"{namespace}{i}" for i in range(namespaces)] if namespaces > 1 else [namespace]
-    with running_graphs(nodes, names, workdir=workdir, env=threads) as clients:
+    graphs = attached_graphs(attach) if attach else running_graphs(nodes, names, workdir=workdir, env=threads)
+    with graphs as clients:
         started = time.monotonic()
         results = run_spread(clients, subsets, episodes, split, first_index, on_episode,
                              with_stats=actor == "agent", keep_frames=bool(out and gif))
         episodes_s = time.monotonic() - started
     per_subset = subset_summary(results)
     turns = sum(r.steps for rs in results.values() for r in rs)
-    result = {"model": "expert" if actor == "expert" else model or "untrained", "suite": suite, "split": split,
-              "namespaces": namespaces, "subsets": per_subset, "turns": turns,
+    result = {"model": label, "suite": suite, "split": split,
+              "namespaces": len(clients), "subsets": per_subset, "turns": turns,
               "turns_per_s": turns / episodes_s if episodes_s > 0 else 0.0,
               "wall_s": time.monotonic() - start} | subset_averages(per_subset)
     if out:
@@ -136,13 +141,14 @@ def run(args) -> int:
     params = agent_parameters(args.param)
     result = evaluate(args.model, args.suite, args.subsets, args.episodes, args.image_size,
                       max_new_tokens=args.max_new_tokens, first_index=args.first_index, split=args.split,
-                      namespaces=args.namespaces, actor=args.actor, agent_params=params, out=args.out, gif=args.gif)
+                      namespaces=args.namespaces, actor=args.actor, agent_params=params, out=args.out, gif=args.gif,
+                      attach=args.attach)
     rows = [[s, v["episodes"], v["success"], percent(v["success_rate"]), percent(v["progress"]),
              f"{v['mean_steps']:.1f}", percent(v["invalid_rate"]), percent(v["unparsable_rate"]),
              "n/a" if v["input_tokens"] is None else f"{v['input_tokens']:.0f}", f"{v['mean_return']:+.1f}"]
             for s, v in result["subsets"].items()]
     rows += [[f"({k} average)", "", "", percent(result[k])] + [""] * 6 for k in AVERAGES if k in result]
-    report(f"Evaluation of {result['model']} ({args.suite} level, {args.split} episodes) over {args.namespaces} "
+    report(f"Evaluation of {result['model']} ({args.suite} level, {args.split} episodes) over {result['namespaces']} "
            f"graph(s): {result['turns']} turns at {result['turns_per_s']:.2f} turns/s, {result['wall_s']:.0f} s in all",
            ["subset", "episodes", "success", "rate", "progress", "steps", "refused", "unparsable", "input tok",
             "return"], rows, result, args.json)
@@ -163,6 +169,9 @@ def register(subparsers) -> None:
     p.add_argument("--namespaces", type=int, default=1,
                    help="graphs run side by side (/eval0, /eval1, ...), episodes shared out among them; "
                         "the CPU threads are divided among their models")
+    p.add_argument("--attach", nargs="+", metavar="NAMESPACE",
+                   help="drive graphs already running (each a driver, an actor and a reward node, on this host or "
+                        "another of the same ROS_DOMAIN_ID) instead of starting any; --actor says what acts there")
     p.add_argument("--split", choices=["eval", "train"], default="eval",
                    help="episode list: the fixed evaluation episodes, or the training episodes EPL saw")
     p.add_argument("--first-index", type=int, default=0, help="first episode index of each subset")

@@ -48,24 +48,44 @@ def running_graphs(nodes: list[dict], namespaces: list[str], workdir: str | Path
             launched.append((graph, log, subprocess.Popen([sys.executable, "-u", "-m", "era_ros.cli", "launch", str(graph)],
                                                          stdout=out, stderr=subprocess.STDOUT,
                                                          env={**os.environ, **(env or {})})))
+    try:
+        with episode_clients(namespaces) as clients:
+            for client, (graph, log, proc) in zip(clients, launched):
+                wait_until_up(client, graph, log, proc, timeout, driver_only)
+            yield clients
+    finally:
+        failures = [stop(*entry) for entry in launched]
+    failures = [f for f in failures if f]
+    if failures:
+        raise GraphError("\n\n".join(failures))
+
+
+@contextlib.contextmanager
+def attached_graphs(namespaces: list[str], timeout: float = 180.0):
+    """Clients for graphs someone else started and stops (by hand, on this host or on another one of
+    the same ROS_DOMAIN_ID), yielded once each graph's driver, actor and reward node are up."""
+    with episode_clients(namespaces) as clients:
+        for client in clients:
+            client.wait_for_graph(timeout)
+        yield clients
+
+
+@contextlib.contextmanager
+def episode_clients(namespaces: list[str]):
+    """One EpisodeClient per namespace, with rclpy started for them if the caller has not."""
     own_rclpy = not rclpy.ok()
     if own_rclpy:
         rclpy.init()
     clients = []
     try:
-        for namespace, (graph, log, proc) in zip(namespaces, launched):
+        for namespace in namespaces:
             clients.append(EpisodeClient(namespace, node_name=f"episode_client{namespace.replace('/', '_')}"))
-            wait_until_up(clients[-1], graph, log, proc, timeout, driver_only)
         yield clients
     finally:
         for client in clients:
             client.close()
         if own_rclpy:
             rclpy.try_shutdown()
-        failures = [stop(*entry) for entry in launched]
-    failures = [f for f in failures if f]
-    if failures:
-        raise GraphError("\n\n".join(failures))
 
 
 def wait_until_up(client: EpisodeClient, graph: Path, log: Path, proc: subprocess.Popen, timeout: float,

@@ -9,6 +9,7 @@ from PIL import Image
 from era_ros.contract.subsets import SUBSETS
 from sim_node.cli import run_expert
 from sim_node.suites import make_simulator
+from tests.integration.graph import running_graph
 from trainer.evaluate import evaluate
 
 INDICES = (0, 1)
@@ -32,3 +33,19 @@ def test_the_harness_scores_the_expert_as_the_expert_alone_scores(tmp_path, suit
     assert [g.name for g in gifs] == sorted(f"{s}_0.gif" for s in SUBSETS)
     with Image.open(gifs[0]) as gif:   # one frame per observation: the reset's and one per step
         assert gif.n_frames == alone[gifs[0].stem.split("_")[0], 0][1] + 1
+
+
+def test_the_harness_drives_a_graph_started_by_someone_else_and_leaves_it_running(tmp_path, monkeypatch):
+    monkeypatch.setenv("ERA_HOME", str(tmp_path / "era_home"))
+    sim = make_simulator("low", image_size=64)
+    alone = [run_expert(sim, "base", i) for i in INDICES]
+    sim.close()
+    nodes = [{"name": "sim_node", "executable": "era-expert-node", "parameters": {"suite": "low", "image_size": 64}},
+             {"name": "reward_node", "executable": "era-reward-node"}]
+    with running_graph(tmp_path, nodes, namespace="/by_hand") as client:   # as a user's `era launch` would
+        result = evaluate("", "low", ["base"], len(INDICES), actor="expert", attach=["/by_hand"],
+                          out=tmp_path / "eval", progress=lambda _: None)
+        after = client.run_episode("base", 0)
+    lines = [json.loads(line) for line in (tmp_path / "eval" / "episodes.jsonl").read_text().splitlines()]
+    assert [(e["success"], e["steps"]) for e in lines] == alone
+    assert result["namespaces"] == 1 and (after.success, after.steps) == alone[0]
