@@ -18,14 +18,17 @@ RESEND_S = 5.0   # long enough that a robot's slow step is rarely repeated, shor
 
 class ActionResender:
     def __init__(self, node: Node, publisher: Publisher, period_s: float):
-        self.publisher, self.period_s = publisher, period_s
+        self.publisher, self.period_s, self.logger = publisher, period_s, node.get_logger()
         self.last = None        # the action message of the turn still waiting for its answer
         self.sent_at = 0.0
-        self.resent = 0         # repeats in all (a test and a log line read it)
+        self.repeats = 0        # of that action
+        self.resent = 0         # repeats in all
         if period_s > 0:
             node.create_timer(period_s / 2, self._tick)
 
     def publish(self, msg) -> None:
+        if msg is not self.last:
+            self.repeats = 0
         self.last, self.sent_at = msg, time.monotonic()
         self.publisher.publish(msg)
 
@@ -36,5 +39,9 @@ class ActionResender:
 
     def _tick(self) -> None:
         if self.last is not None and time.monotonic() - self.sent_at >= self.period_s:
+            if self.repeats == 0:   # once per turn: a slow robot's long step must not log a line every period
+                self.logger.info(f"no next observation {self.period_s:g} s after the action of "
+                                 f"{self.last.episode_id}/{self.last.step}: sending it again until one comes")
+            self.repeats += 1
             self.resent += 1
             self.publish(self.last)
