@@ -41,7 +41,6 @@ class Budgets:
         "help": "agent response length limit (0: the longest demonstrated response and a quarter more, so no demonstrated "
                 "turn is cut off before its action)"})
 
-
     def __post_init__(self):
         self.seen_episodes = min(self.seen_episodes, self.train_episodes)   # only demonstrated episodes are "seen"
 

@@ -49,3 +49,5 @@ def test_the_harness_drives_a_graph_started_by_someone_else_and_leaves_it_runnin
     lines = [json.loads(line) for line in (tmp_path / "eval" / "episodes.jsonl").read_text().splitlines()]
     assert [(e["success"], e["steps"]) for e in lines] == alone
     assert result["namespaces"] == 1 and (after.success, after.steps) == alone[0]
+    # the harness's episodes ran on that graph, not on one of its own: only the harness reset base/1 there
+    assert "reset base/1 " in (tmp_path / "graph_by_hand.log").read_text()
