@@ -77,8 +77,9 @@ class AgentNode(Node):
         self.tasks: dict[str, object] = {}
         self.waiting: dict[str, list[ObservationMsg]] = {}
         self.answered: collections.deque = collections.deque(maxlen=64)
-        self.create_subscription(TaskInfoMsg, topics.TASK_INFO, self.on_task, topics.QOS[topics.TASK_INFO])
-        self.create_subscription(ObservationMsg, topics.OBSERVATION, self.on_observation, topics.QOS[topics.OBSERVATION])
+        self.create_subscription(TaskInfoMsg, topics.TASK_INFO, self.on_task, topics.READER_QOS[topics.TASK_INFO])
+        self.create_subscription(ObservationMsg, topics.OBSERVATION, self.on_observation,
+                                 topics.READER_QOS[topics.OBSERVATION])
         self.diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.QOS[topics.DIAGNOSTICS])
         # Last: clients take a publisher on `action` to mean the actor is ready to be sent observations.
         self.pub = ActionResender(self, self.create_publisher(topics.message_types()[topics.ACTION], topics.ACTION,

@@ -91,9 +91,11 @@ class RolloutEnv:
         self.tasks: dict[str, TaskInfo] = {}
         ns = namespace
         node.create_subscription(ObservationMsg, _join(ns, topics.OBSERVATION), self.observations.put,
-                                 topics.QOS[topics.OBSERVATION])
-        node.create_subscription(RewardMsg, _join(ns, topics.REWARD), self.rewards.put, topics.QOS[topics.REWARD])
-        node.create_subscription(TaskInfoMsg, _join(ns, topics.TASK_INFO), self._on_task, topics.QOS[topics.TASK_INFO])
+                                 topics.READER_QOS[topics.OBSERVATION])
+        node.create_subscription(RewardMsg, _join(ns, topics.REWARD), self.rewards.put,
+                                 topics.READER_QOS[topics.REWARD])
+        node.create_subscription(TaskInfoMsg, _join(ns, topics.TASK_INFO), self._on_task,
+                                 topics.READER_QOS[topics.TASK_INFO])
         self.actions = ActionResender(node, node.create_publisher(
             topics.message_types()[topics.ACTION], _join(ns, topics.ACTION), topics.QOS[topics.ACTION]), RESEND_S)
         self.training_step = node.create_publisher(UInt32, _join(ns, topics.TRAINING_STEP), topics.LATCHED_QOS)

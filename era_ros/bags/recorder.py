@@ -90,7 +90,8 @@ class Recorder(Node):
         conn = self.writer.add_connection(name, msgtype, typestore=self.store, offered_qos_profiles=[bag_qos(qos)])
         self.connections[name] = conn
         self.counts[name] = 0
-        self.create_subscription(message_class(msgtype), name, lambda raw, c=conn: self.write(c, raw), qos, raw=True)
+        self.create_subscription(message_class(msgtype), name, lambda raw, c=conn: self.write(c, raw),
+                                 topics.reader_qos(qos), raw=True)
 
     def write(self, conn, raw: bytes) -> None:
         self.writer.write(conn, self.get_clock().now().nanoseconds, raw)

@@ -63,7 +63,8 @@ def replay(args) -> int:
                 if args.mode == "lockstep" and base == topics.OBSERVATION:
                     answer_topics[c.id] = name[: -len(topics.OBSERVATION)] + topics.ACTION
                     node.create_subscription(message_class("era_msgs/msg/AgentAction"), answer_topics[c.id],
-                                             lambda m: answered.add((m.episode_id, m.step)), topics.QOS[topics.ACTION])
+                                             lambda m: answered.add((m.episode_id, m.step)),
+                                             topics.READER_QOS[topics.ACTION])
             if not conns:
                 raise BagError(f"{args.bag}: no topic to replay")
             deadline = time.monotonic() + args.wait

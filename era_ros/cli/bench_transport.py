@@ -77,7 +77,7 @@ def measure(size: int, count: int, rate: float, timeout: float = 120.0) -> dict:
 
     node = rclpy.create_node(f"bench_transport_sub_{size}")
     node.create_subscription(topics.message_types()[topics.OBSERVATION], "bench/observation", on_msg,
-                             topics.QOS[topics.OBSERVATION])
+                             topics.READER_QOS[topics.OBSERVATION])
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     child = subprocess.Popen([sys.executable, "-m", "era_ros.cli.bench_transport", "--publisher", "--size", str(size),

@@ -51,3 +51,18 @@ def message_types():
 
 QOS = {OBSERVATION: TURN_QOS, CAMERA: SENSOR_QOS, OBJECTS: SENSOR_QOS, ACTION: LATCHED_QOS,
        SIM_STATE: LATCHED_QOS, REWARD: LATCHED_QOS, TASK_INFO: LATCHED_QOS, DIAGNOSTICS: LATCHED_QOS}
+
+
+def reader_qos(writer: QoSProfile) -> QoSProfile:
+    """The profile to read a topic written with ``writer``: a durable topic is read keeping every message.
+
+    A keep-last reader's depth is shared by all the writers of its topic, so a burst from one writer (the
+    fault suite's 20,000 stale actions) pushes another writer's message out before the executor takes it,
+    and since the reader had acknowledged it, nobody sends it again. A keep-all reader holds each message
+    until it is taken. The writers stay keep-last, so a slow reader never blocks them."""
+    if writer.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+        return writer
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=writer.reliability, durability=writer.durability)
+
+
+READER_QOS = {topic: reader_qos(qos) for topic, qos in QOS.items()}

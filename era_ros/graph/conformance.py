@@ -46,8 +46,9 @@ class DriverProbe:
         self.observations: queue.Queue = queue.Queue()
         self.sim_states: list = []
         self.node.create_subscription(Observation, topics.OBSERVATION, self.observations.put,
-                                      topics.QOS[topics.OBSERVATION])
-        self.node.create_subscription(SimState, topics.SIM_STATE, self.sim_states.append, topics.QOS[topics.SIM_STATE])
+                                      topics.READER_QOS[topics.OBSERVATION])
+        self.node.create_subscription(SimState, topics.SIM_STATE, self.sim_states.append,
+                                      topics.READER_QOS[topics.SIM_STATE])
         self.actions = self.node.create_publisher(AgentAction, topics.ACTION, topics.QOS[topics.ACTION])
         self.reset_client = self.node.create_client(Reset, topics.RESET)
         self.executor = SingleThreadedExecutor()
@@ -105,7 +106,8 @@ class DriverProbe:
     def late_task_info(self, episode_id: str):
         """A reader created after the reset: a latched task_info still reaches it."""
         got = []
-        sub = self.node.create_subscription(self.TaskInfo, topics.TASK_INFO, got.append, topics.QOS[topics.TASK_INFO])
+        sub = self.node.create_subscription(self.TaskInfo, topics.TASK_INFO, got.append,
+                                            topics.READER_QOS[topics.TASK_INFO])
         self.wait_until(lambda: any(m.episode_id == episode_id for m in got), 5.0)
         self.node.destroy_subscription(sub)
         return next((m for m in got if m.episode_id == episode_id), None)

@@ -50,7 +50,7 @@ class DriverNode(Node):
             self.pubs[topics.CAMERA] = self.create_publisher(Image, topics.CAMERA, topics.QOS[topics.CAMERA])
             self.pubs[topics.OBJECTS] = self.create_publisher(types[topics.OBJECTS], topics.OBJECTS,
                                                               topics.QOS[topics.OBJECTS])
-        self.create_subscription(AgentActionMsg, topics.ACTION, self.on_action, topics.QOS[topics.ACTION])
+        self.create_subscription(AgentActionMsg, topics.ACTION, self.on_action, topics.READER_QOS[topics.ACTION])
         self.create_service(Reset, topics.RESET, self.on_reset)
         self.get_logger().info(f"driver '{self.driver.suite}' ({self.driver.level} level) ready")
 

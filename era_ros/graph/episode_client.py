@@ -99,15 +99,15 @@ class EpisodeClient:
         self.diagnostics: queue.Queue = queue.Queue()
         self.reset_client = self.node.create_client(Reset, _join(namespace, topics.RESET))
         self.node.create_subscription(ObservationMsg, _join(namespace, topics.OBSERVATION),
-                                      self.observations.put, topics.QOS[topics.OBSERVATION])
+                                      self.observations.put, topics.READER_QOS[topics.OBSERVATION])
         self.node.create_subscription(RewardMsg, _join(namespace, topics.REWARD), self.rewards.put,
-                                      topics.QOS[topics.REWARD])
+                                      topics.READER_QOS[topics.REWARD])
         self.node.create_subscription(AgentActionMsg, _join(namespace, topics.ACTION), self.actions.put,
-                                      topics.QOS[topics.ACTION])
+                                      topics.READER_QOS[topics.ACTION])
         self.node.create_subscription(SimStateMsg, _join(namespace, topics.SIM_STATE), self.sim_states.put,
-                                      topics.QOS[topics.SIM_STATE])
+                                      topics.READER_QOS[topics.SIM_STATE])
         self.node.create_subscription(DiagnosticArray, _join(namespace, topics.DIAGNOSTICS),
-                                      self._on_diagnostics, topics.QOS[topics.DIAGNOSTICS])
+                                      self._on_diagnostics, topics.READER_QOS[topics.DIAGNOSTICS])
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)

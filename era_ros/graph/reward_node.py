@@ -31,9 +31,10 @@ class RewardNode(Node):
         self.actions: dict[tuple[str, int], object] = {}
         self.done: set[str] = set()
         self.pub = self.create_publisher(topics.message_types()[topics.REWARD], topics.REWARD, topics.QOS[topics.REWARD])
-        self.create_subscription(SimStateMsg, topics.SIM_STATE, self.on_state, topics.QOS[topics.SIM_STATE])
-        self.create_subscription(AgentActionMsg, topics.ACTION, self.on_action, topics.QOS[topics.ACTION])
-        self.create_subscription(UInt32, topics.TRAINING_STEP, self.on_training_step, topics.LATCHED_QOS)
+        self.create_subscription(SimStateMsg, topics.SIM_STATE, self.on_state, topics.READER_QOS[topics.SIM_STATE])
+        self.create_subscription(AgentActionMsg, topics.ACTION, self.on_action, topics.READER_QOS[topics.ACTION])
+        self.create_subscription(UInt32, topics.TRAINING_STEP, self.on_training_step,
+                                 topics.reader_qos(topics.LATCHED_QOS))
 
     def on_training_step(self, msg: UInt32) -> None:
         self.training_step = int(msg.data)

@@ -74,7 +74,7 @@ class Probe:
 
     def listen(self, msg_type, topic: str) -> list:
         self.got[topic] = []
-        self.node.create_subscription(msg_type, topic, self.got[topic].append, topics.QOS[topic])
+        self.node.create_subscription(msg_type, topic, self.got[topic].append, topics.READER_QOS[topic])
         return self.got[topic]
 
     def offer_turn(self, episode_id: str, step: int, data: bytes = bytes(64 * 64 * 3)) -> None:
@@ -239,9 +239,6 @@ time.sleep(2.0)
 """
 
 
-# The driver's stall is fixed (actors re-send), but the episode client's own action reader can lose an action in
-# the flood: 1 failure in 7 runs (docs/results.md, faults)
-@pytest.mark.slow
 def test_a_storm_of_stale_actions_changes_nothing_in_the_episode(tmp_path):
     ns = "/f_storm"
     with running_graph(tmp_path, [EXPERT, REWARD], namespace=ns) as client:

@@ -103,7 +103,8 @@ def test_a_goal_outside_the_workspace_is_refused_before_the_arm_hears_of_it_and_
         probe = rclpy.create_node("bounds_probe", namespace=ns)
         goals, observations = [], []
         probe.create_subscription(PoseStamped, "robot/goal_pose", goals.append, 10)
-        probe.create_subscription(Observation, topics.OBSERVATION, observations.append, topics.QOS[topics.OBSERVATION])
+        probe.create_subscription(Observation, topics.OBSERVATION, observations.append,
+                                  topics.READER_QOS[topics.OBSERVATION])
         actions = probe.create_publisher(AgentAction, topics.ACTION, topics.QOS[topics.ACTION])
         success = probe.create_publisher(Bool, "robot/task_success", 10)
         reset = probe.create_client(Reset, topics.RESET)

@@ -90,8 +90,8 @@ def test_replay_drives_an_agent_node_with_the_same_observations(recorded, tmp_pa
     rclpy.init()
     node = rclpy.create_node("replay_probe", namespace="/replayed")
     seen, answers = [], []
-    node.create_subscription(ObservationMsg, topics.OBSERVATION, seen.append, topics.QOS[topics.OBSERVATION])
-    node.create_subscription(AgentActionMsg, topics.ACTION, answers.append, topics.QOS[topics.ACTION])
+    node.create_subscription(ObservationMsg, topics.OBSERVATION, seen.append, topics.READER_QOS[topics.OBSERVATION])
+    node.create_subscription(AgentActionMsg, topics.ACTION, answers.append, topics.READER_QOS[topics.ACTION])
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     deadline = time.monotonic() + 300

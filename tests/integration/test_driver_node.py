@@ -25,7 +25,8 @@ def sim(request):
     rclpy.init()
     node = rclpy.create_node("driver_probe", namespace=NS)
     observations = []
-    node.create_subscription(ObservationMsg, topics.OBSERVATION, observations.append, topics.QOS[topics.OBSERVATION])
+    node.create_subscription(ObservationMsg, topics.OBSERVATION, observations.append,
+                             topics.READER_QOS[topics.OBSERVATION])
     pub = node.create_publisher(topics.message_types()[topics.ACTION], topics.ACTION, topics.QOS[topics.ACTION])
     client = node.create_client(Reset, topics.RESET)
     executor = SingleThreadedExecutor()

@@ -27,7 +27,7 @@ def graph():
     types = topics.message_types()
     pubs = {t: node.create_publisher(types[t], t, topics.QOS[t]) for t in (topics.SIM_STATE, topics.ACTION)}
     rewards = []
-    node.create_subscription(RewardMsg, topics.REWARD, rewards.append, topics.QOS[topics.REWARD])
+    node.create_subscription(RewardMsg, topics.REWARD, rewards.append, topics.READER_QOS[topics.REWARD])
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     deadline = time.monotonic() + 60

@@ -48,8 +48,8 @@ def test_lockstep_sends_the_task_info_ahead_of_the_observations_it_follows_in_th
             pub.publish(AgentAction(episode_id=msg.episode_id, step=msg.step, kind="none"))
             answered.append(msg.step)
 
-    node.create_subscription(TaskInfo, topics.TASK_INFO, on_task, topics.QOS[topics.TASK_INFO])
-    node.create_subscription(Observation, topics.OBSERVATION, on_observation, topics.QOS[topics.OBSERVATION])
+    node.create_subscription(TaskInfo, topics.TASK_INFO, on_task, topics.READER_QOS[topics.TASK_INFO])
+    node.create_subscription(Observation, topics.OBSERVATION, on_observation, topics.READER_QOS[topics.OBSERVATION])
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     replay = subprocess.Popen([sys.executable, "-m", "era_ros.cli", "replay", str(tmp_path / "bag"), "--namespace", "/rp",

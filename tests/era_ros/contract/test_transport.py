@@ -32,7 +32,7 @@ def received():
               "action_skill": types[topics.ACTION], "action_vector": types[topics.ACTION]}
     got = {}
     for t, cls in wanted.items():
-        node.create_subscription(cls, t, lambda m, t=t: got.setdefault(t, m), topics.QOS.get(t, topics.TURN_QOS))
+        node.create_subscription(cls, t, lambda m, t=t: got.setdefault(t, m), topics.READER_QOS.get(t, topics.TURN_QOS))
     client = node.create_client(Reset, topics.RESET)
     deadline = time.monotonic() + 60
     while len(got) < len(wanted) and time.monotonic() < deadline:

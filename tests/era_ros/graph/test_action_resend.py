@@ -21,7 +21,7 @@ def test_the_action_is_repeated_until_a_later_turn_is_observed():
         node = rclpy.create_node("resend_test")
         got: list[tuple[str, int]] = []
         node.create_subscription(AgentAction, topics.ACTION, lambda m: got.append((m.episode_id, m.step)),
-                                 topics.QOS[topics.ACTION])
+                                 topics.READER_QOS[topics.ACTION])
         resender = ActionResender(node, node.create_publisher(AgentAction, topics.ACTION, topics.QOS[topics.ACTION]),
                                   period_s=0.2)
         executor = SingleThreadedExecutor()
