@@ -305,8 +305,8 @@ def save_checkpoint(out: Path, policy: HFPolicy, procs: Processes, cfg: EPLConfi
                     stage_step: int, stage_steps: list[int]) -> None:
     """Everything an exact resume needs: the weights, this stage's optimizer and schedule, every process's
     RNG state and the position in the step plan (the data order follows from it). The folder is written
-    as .tmp and then renamed, so a run killed while saving still leaves a whole checkpoint behind; loss.csv
-    is rewritten with it, so the two never disagree."""
+    as .tmp and then renamed, so a run killed while saving still leaves a whole checkpoint behind. loss.csv
+    is rewritten with it: a run resumed from here starts its loss.csv from the checkpoint's history."""
     rngs = procs.gather(rng_state())
     if not procs.main:
         return
@@ -508,6 +508,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
                                 "epoch": epoch + 1, "loss": round(loss, 6), "lr": lr, "grad_norm": round(grad_norm, 6),
                                 "samples": int(samples), "tokens": int(tokens),
                                 "elapsed_s": round(time.perf_counter() - start, 3)})
+                write_csv(out / "loss.csv", history)   # a run is followed by its loss.csv, bar or no bar
             bar.update(1)
             bar.set_postfix(stage=stage_index + 1, epoch=epoch + 1, loss=f"{loss:.4f}", lr=f"{lr:.2e}", refresh=False)
 

@@ -68,6 +68,7 @@ def write_samples(path: str | os.PathLike, data: Mapping[str, Sequence[Sample]])
     """Write ``{prior: [Sample]}`` as one JSON line per sample (beside, then renamed: a reader never sees
     half a file); returns the number of samples."""
     path, count = Path(path), 0
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     with tmp.open("w", encoding="utf-8") as out:
         for samples in data.values():

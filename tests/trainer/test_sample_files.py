@@ -15,8 +15,8 @@ def test_samples_survive_the_round_trip_images_included(tmp_path):
     pixels = np.random.default_rng(0).integers(0, 256, (6, 9, 3), dtype=np.uint8)
     data = {RAW: [Sample(RAW, "sys", "user", pixels, "resp", level="low", episode_id="e", step=3)],
             TRAJ_AUG: [Sample(TRAJ_AUG, "", "q", None, "a ünïcode", subtype="x", level="high", episode_id="f", step=0)]}
-    assert write_samples(tmp_path / "s.jsonl", data) == 2
-    back = read_samples(tmp_path / "s.jsonl")
+    assert write_samples(tmp_path / "new" / "s.jsonl", data) == 2   # its folder is made, as `--out` folders are
+    back = read_samples(tmp_path / "new" / "s.jsonl")
     assert list(back) == [RAW, TRAJ_AUG] and np.array_equal(back[RAW][0].image, pixels)
     assert back[TRAJ_AUG][0] == data[TRAJ_AUG][0]
     assert [vars(s) | {"image": None} for s in back[RAW]] == [vars(s) | {"image": None} for s in data[RAW]]
