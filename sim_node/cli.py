@@ -113,7 +113,7 @@ def plans(args) -> int:
                 continue
             out.write(json.dumps({"episode_id": info.episode_id, "subset": subset, "index": index, "split": "train",
                                   "task_type": info.task_type, "instruction": info.instruction,
-                                  "actions": actions}) + "\n")
+                                  "actions": actions, "skills": [[k.id, k.name] for k in info.skills]}) + "\n")
             written += 1
     sim.close()
     data = {"output": args.output, "plans": written, "failed": failed, "seconds": time.perf_counter() - start}

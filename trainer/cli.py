@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from dataclasses import fields
 
 from era_ros.agent_framework.context import approximate_token_count
 from era_ros.contract.messages import HIGH, LOW
 from era_ros.cli.report import add_report_command, report
-from trainer.datasets import PRIORS, build_prior, load_episodes
-from trainer.priors.env_anchored import SUBTYPES, PlanFileError
+from trainer.datasets import PRIORS, DatasetConfig, build_prior, load_episodes
+from trainer.priors.env_anchored import SUBTYPES, EnvAnchoredConfig, PlanFileError
 from trainer.priors.external import OPENO1, SPACETHINKER, ExternalDataError
 from trainer.run_config import comma_tuple
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample, write_samples
@@ -23,10 +24,12 @@ from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample, write_
 DOMAINS = {HIGH: "high (EB-ALFRED)", LOW: "low (EB-Manipulation)"}
 PRIOR_NAMES = {RAW: "Raw", TRAJ_AUG: "Traj-Aug", ENV_ANCHORED: "Env-Anc", EXTERNAL: "Ext-Know"}
 DATASET_NAMES = {"": "--", "masked_action_modeling": "Masked Action Modeling",
-                 "action_sequence_reordering": "Action Seq. Reordering", "absolute_grounding": "Absolute Grounding",
+                 "action_sequence_reordering": "Action Seq. Reordering",
+                 "action_id_lookup": "Action ID Lookup (ours)", "absolute_grounding": "Absolute Grounding",
                  "relative_grounding": "Relative Grounding", "combined_grounding": "Comb. Grounding",
                  OPENO1: "OpenO1-SFT", SPACETHINKER: "SpaceThinker"}
 assert set(DATASET_NAMES) >= {s for subtypes in SUBTYPES.values() for s in subtypes}
+ID_LOOKUPS_HELP = next(f for f in fields(EnvAnchoredConfig) if f.name == "id_lookups_per_plan").metadata["help"]
 
 
 def token_counter(model: str | None) -> tuple[Callable[[str], int], str]:
@@ -59,10 +62,11 @@ def build_priors(args, priors) -> tuple[int, dict[str, list[Sample]], list[str]]
     errors: list[str] = []
     episodes = load_episodes(args.bags, errors)
     data = {}
+    config = DatasetConfig(env_anchored=EnvAnchoredConfig(id_lookups_per_plan=args.id_lookups))
     for name in priors:
         try:
             data[name] = build_prior(name, episodes, external=args.external or (), plans=args.plans or (),
-                                     errors=errors)
+                                     config=config, errors=errors)
         except (ExternalDataError, PlanFileError) as exc:
             errors.append(str(exc))
     for e in errors:
@@ -108,6 +112,7 @@ def register(subparsers) -> None:
     s.add_argument("--plans", nargs="+", metavar="FILE", help="`era sim plans` JSONL files (high-level "
                    "environment-anchored prior)")
     s.add_argument("--model", help="model folder whose tokenizer counts the tokens (default: approximate count)")
+    s.add_argument("--id-lookups", type=int, default=0, metavar="N", help=ID_LOOKUPS_HELP)
     b = add_report_command(sub, "build", run_build, "write prior samples to a file for `era train epl --data`",
                            __doc__, "output, episodes, samples{prior: count}, errors.")
     b.add_argument("bags", nargs="+", help="bag folders, or folders holding bags")
@@ -115,3 +120,4 @@ def register(subparsers) -> None:
     b.add_argument("--priors", type=comma_tuple(str), default=PRIORS, help=f"comma-separated, of {', '.join(PRIORS)}")
     b.add_argument("--external", nargs="+", metavar="FILE", help="local OpenO1-SFT / SpaceThinker files")
     b.add_argument("--plans", nargs="+", metavar="FILE", help="`era sim plans` JSONL files")
+    b.add_argument("--id-lookups", type=int, default=0, metavar="N", help=ID_LOOKUPS_HELP)

@@ -46,6 +46,8 @@ def add_epl_parser(subparsers) -> argparse.ArgumentParser:
                    "files for the external-knowledge prior (with --bags)")
     p.add_argument("--plans", nargs="*", default=[], help="`era sim plans` JSONL files: more task plans for the "
                    "high-level environment-anchored prior (with --bags)")
+    p.add_argument("--id-lookups", type=int, default=0, metavar="N", help="action-id lookup samples per plan in the "
+                   "environment-anchored prior (EnvAnchoredConfig.id_lookups_per_plan; 0: none; with --bags)")
     add_config_flags(p, EPLConfig)
     p.set_defaults(corpus=None)
     return p
@@ -93,17 +95,20 @@ def _ppo(args) -> int:
     return 0
 
 
-def samples_from_bags(bags: list[str], external: list[str], curriculum: str, plans: list[str] = ()) -> dict:
+def samples_from_bags(bags: list[str], external: list[str], curriculum: str, plans: list[str] = (),
+                      id_lookups: int = 0) -> dict:
     """{prior: [Sample]} for every prior the curriculum's stages use, built from recorded episodes."""
-    from trainer.datasets import build_prior, load_episodes
+    from trainer.datasets import DatasetConfig, build_prior, load_episodes
     from trainer.epl import resolve_curriculum
+    from trainer.priors.env_anchored import EnvAnchoredConfig
 
     errors: list[str] = []
     episodes = load_episodes(bags, errors)
     for e in errors:
         print(f"warning: {e}", file=sys.stderr)
     priors = {p for stage in resolve_curriculum(curriculum) for p in stage.priors}
-    return {p: build_prior(p, episodes, external=external, plans=plans) for p in sorted(priors)}
+    config = DatasetConfig(env_anchored=EnvAnchoredConfig(id_lookups_per_plan=id_lookups))
+    return {p: build_prior(p, episodes, external=external, plans=plans, config=config) for p in sorted(priors)}
 
 
 def _epl(args) -> int:
@@ -124,7 +129,8 @@ def _epl(args) -> int:
     else:
         try:
             data = read_samples(args.data) if args.data else samples_from_bags(args.bags, args.external,
-                                                                              cfg.curriculum, args.plans)
+                                                                              cfg.curriculum, args.plans,
+                                                                              args.id_lookups)
         except (PlanFileError, SampleFileError) as exc:
             print(f"era train epl: error: {exc}", file=sys.stderr)
             return 2

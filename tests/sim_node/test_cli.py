@@ -33,6 +33,7 @@ def test_plans_are_solved_training_episodes_that_replay_to_success(tmp_path, cap
     for r in rows:
         info, obs = sim.reset(r["subset"], r["index"], "train")
         assert info.instruction == r["instruction"] and len(r["actions"]) >= 2
+        assert r["skills"] == [[s.id, s.name] for s in info.skills]
         ids = {s.name: s.id for s in info.skills}
         for step, name in enumerate(r["actions"]):
             obs = sim.step(AgentAction(info.episode_id, step, name, KIND_SKILL, skill_id=ids[name], skill_name=name,

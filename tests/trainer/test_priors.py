@@ -21,8 +21,8 @@ from sim_node.expert_node import FIRST_STEP
 from trainer.cli import register
 from trainer.datasets import DatasetConfig, build_prior, load_episodes
 from trainer.priors.raw import TrajectoryConfig
-from trainer.priors.env_anchored import (ABSOLUTE, COMBINED, MASK, MASKED_ACTION, RELATIVE, REORDERING, PlanFileError,
-                                        load_plans)
+from trainer.priors.env_anchored import (ABSOLUTE, ACTION_IDS, COMBINED, MASK, MASKED_ACTION, RELATIVE, REORDERING,
+                                        EnvAnchoredConfig, PlanFileError, load_plans)
 from trainer.priors.external import OPENO1, SPACETHINKER, ExternalDataError, load_external
 from trainer.priors.traj_aug import PromptedAnnotator, TurnContext, augmentation_prompt
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG
@@ -262,7 +262,32 @@ def test_plan_files_widen_the_masked_action_pool_beyond_the_demonstrations(episo
                                       f'is: {json.dumps(rows[0]["actions"])}.')
 
 
+def test_action_id_lookups_ask_the_episodes_own_numbered_skill_set(episodes, tmp_path):
+    demo = episodes[HIGH][0]
+    skills = [[0, "find a Apple"], [1, "find a Fridge"], [2, "pick up the Apple"], [3, "put down the object in hand"]]
+    plans = tmp_path / "plans.jsonl"
+    plans.write_text(json.dumps({"episode_id": "p0", "instruction": "Put an apple in the fridge.",
+                                 "actions": [name for _, name in skills], "skills": skills}) + "\n"
+                     + json.dumps({"episode_id": "p1", "instruction": "Slice a bread.",        # no skill set:
+                                   "actions": ["find a Bread", "slice the Bread"]}) + "\n")  # no lookups
+    default = build_prior(ENV_ANCHORED, [demo], plans=[plans])
+    assert not [s for s in default if s.subtype == ACTION_IDS]   # off by default: not one of the paper's
+    config = DatasetConfig(env_anchored=EnvAnchoredConfig(id_lookups_per_plan=2, ids_per_lookup=3))
+    lookups = [s for s in build_prior(ENV_ANCHORED, [demo], plans=[plans], config=config) if s.subtype == ACTION_IDS]
+    assert sorted(s.episode_id for s in lookups) == sorted([demo.episode_id] * 2 + ["p0"] * 2)
+    for s in lookups:
+        numbered = demo.task.skills if s.episode_id == demo.episode_id else load_plans([plans])[0].skills
+        assert s.system == system_prompt(HIGH, list(numbered)) and s.image is None and s.prior == ENV_ANCHORED
+        asked = re.findall(r"'([^']+)'", s.user)
+        answers = re.findall(r"Next I will (.+?): \[(\d+), '(.+?)'\]\.", s.response)
+        assert len(asked) == 3 == len(set(asked)) and [a[0] for a in answers] == [a[2] for a in answers] == asked
+        ids = {k.name: k.id for k in numbered}
+        assert [int(a[1]) for a in answers] == [ids[name] for name in asked]
+
+
 @pytest.mark.parametrize("line, why", [
+    ('{"episode_id": "x", "instruction": "Do it.", "actions": ["find a Mug"], "skills": [[0]]}',
+     "'skills' must be a list of [id, name] pairs"),
     ('{"episode_id": "x", "instruction": "Do it."}', "missing field 'actions'"),
     ('{"episode_id": "x", "instruction": "Do it.", "actions": []}', "non-empty list of skill names"),
     ('{"episode_id": "x", "instruction": "Do it.", "actions": ["find a Mug", 3]}', "non-empty list of skill names"),

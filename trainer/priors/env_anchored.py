@@ -9,7 +9,10 @@ at the low level.
 High level (EB-ALFRED): masked action modeling and action sequence reordering over solved action
 sequences, each with a reasoning trace. The paper had GPT-4o write the traces; here they are derived by
 rules from the sequence (what each skill needs and does, given what the robot holds and has found so
-far), so the trace never contradicts the action space.
+far), so the trace never contradicts the action space. Optionally (off by default, not one of the
+paper's datasets) action-id lookups: the agent's system prompt with an episode's numbered skill set, and
+the ids of some of its skills. A randomly initialised model does not learn from the trajectories alone to
+copy an id out of that list (docs/results.md); a pretrained VLM does not need them.
 
 Low level (EB-Manipulation): absolute, relative and combined coordinate grounding questions on camera
 frames, answered from the simulator's ground truth (grid coordinates, left-to-right order, the rule-based
@@ -26,17 +29,19 @@ from pathlib import Path
 
 from era_ros.bags.reader import Episode
 from era_ros.cli.errors import InputError
-from era_ros.contract.action_space import parse_skill_name
+from era_ros.agent_framework.prompts import system_prompt
+from era_ros.contract.action_space import Skill, parse_skill_name
 from era_ros.contract.messages import HIGH, LOW, KIND_SKILL, ObjectState
 from era_ros.agent_framework.visual_description import label, left_to_right
 from trainer.sample import ENV_ANCHORED, Sample
 
 MASKED_ACTION = "masked_action_modeling"
 REORDERING = "action_sequence_reordering"
+ACTION_IDS = "action_id_lookup"
 ABSOLUTE = "absolute_grounding"
 RELATIVE = "relative_grounding"
 COMBINED = "combined_grounding"
-SUBTYPES = {HIGH: (MASKED_ACTION, REORDERING), LOW: (ABSOLUTE, RELATIVE, COMBINED)}
+SUBTYPES = {HIGH: (MASKED_ACTION, REORDERING, ACTION_IDS), LOW: (ABSOLUTE, RELATIVE, COMBINED)}
 
 MASK = "[MASK]"
 _ORDINALS = ("", "second ", "third ", "fourth ", "fifth ", "sixth ", "seventh ", "eighth ", "ninth ", "tenth ")
@@ -48,6 +53,10 @@ class EnvAnchoredConfig:
     masks_per_sequence: int = field(default=0, metadata={
         "help": "masked-action samples per action sequence, at distinct random positions; 0: one per position"})
     reorderings_per_sequence: int = field(default=1, metadata={"help": "shuffled copies of each action sequence"})
+    id_lookups_per_plan: int = field(default=0, metadata={
+        "help": "action-id lookup samples per plan whose skill set is known (a demonstration's, or a plan file "
+                "row's 'skills'); not one of the paper's datasets, 0: none"})
+    ids_per_lookup: int = field(default=6, metadata={"help": "skills asked about in one action-id lookup sample"})
     distinct_scenes_only: bool = field(default=True, metadata={
         "help": "grounding: skip a frame whose objects and coordinates equal the previous frame's of the episode"})
     grounding_ratio: tuple[int, ...] = field(default=(4444, 2000, 8888), metadata={
@@ -62,6 +71,7 @@ class Plan:
     episode_id: str
     instruction: str
     actions: tuple[str, ...]
+    skills: tuple[Skill, ...] = ()   # the episode's numbered skill set, where known
 
 
 class PlanFileError(InputError):
@@ -86,7 +96,13 @@ def load_plans(paths: Sequence[str | Path]) -> list[Plan]:
                 if not (isinstance(row["instruction"], str) and isinstance(actions, list) and actions
                         and all(isinstance(a, str) and a for a in actions)):
                     raise ValueError("needs an instruction string and a non-empty list of skill names")
-                plans.append(Plan(str(row["episode_id"]), row["instruction"], tuple(actions)))
+                skills = row.get("skills", [])
+                if not (isinstance(skills, list) and all(
+                        isinstance(s, list) and len(s) == 2 and isinstance(s[0], int) and isinstance(s[1], str)
+                        for s in skills)):
+                    raise ValueError("'skills' must be a list of [id, name] pairs")
+                plans.append(Plan(str(row["episode_id"]), row["instruction"], tuple(actions),
+                                  tuple(Skill(i, name) for i, name in skills)))
             except (ValueError, KeyError, TypeError) as exc:
                 why = f"missing field {exc}" if isinstance(exc, KeyError) else str(exc)
                 raise PlanFileError(f"{path}:{number}: not a plan ({why})") from exc
@@ -185,6 +201,15 @@ def reordering_sample(instruction: str, actions: list[str], shuffled: list[str])
     return prompt, response
 
 
+def action_id_sample(skills: Sequence[Skill], asked: Sequence[Skill]) -> tuple[str, str, str]:
+    """(system, user, response): the agent's own system prompt, so the list is the one it reads at every
+    turn, and each answer names the skill before its id, as the agent's thought names its next skill."""
+    user = ("Give the action id of each of these actions in the available action list: "
+            + ", ".join(f"'{s.name}'" for s in asked) + ".")
+    response = " ".join(f"Next I will {s.name}: [{s.id}, '{s.name}']." for s in asked)
+    return system_prompt(HIGH, list(skills)), user, response
+
+
 def _high_level(plan: Plan, config: EnvAnchoredConfig, rng: random.Random) -> list[Sample]:
     actions, instruction = list(plan.actions), plan.instruction
     out = []
@@ -203,6 +228,11 @@ def _high_level(plan: Plan, config: EnvAnchoredConfig, rng: random.Random) -> li
             while shuffled == actions:
                 rng.shuffle(shuffled)
             out.append(sample(REORDERING, reordering_sample(instruction, actions, shuffled)))
+    for _ in range(config.id_lookups_per_plan if plan.skills else 0):
+        system, user, response = action_id_sample(plan.skills, rng.sample(plan.skills, min(config.ids_per_lookup,
+                                                                                           len(plan.skills))))
+        out.append(Sample(prior=ENV_ANCHORED, system=system, user=user, image=None, response=response,
+                          subtype=ACTION_IDS, level=HIGH, episode_id=plan.episode_id))
     return out
 
 
@@ -268,11 +298,12 @@ def to_ratio(samples: list[Sample], ratio: Sequence[int], rng: random.Random) ->
 
 def build_env_anchored(episodes: Iterable[Episode], config: EnvAnchoredConfig | None = None,
                        plans: Sequence[Plan] = ()) -> list[Sample]:
-    """Masked-action and reordering samples from the high-level episodes' solved sequences and from
-    ``plans`` (a sequence already seen is not repeated); grounding samples from every low-level frame."""
+    """Masked-action, reordering (and action-id lookup) samples from the high-level episodes' solved
+    sequences and from ``plans`` (a sequence already seen is not repeated); grounding samples from every
+    low-level frame."""
     config = config or EnvAnchoredConfig()
     episodes = [ep for ep in episodes if ep.task is not None]
-    solved = [Plan(ep.episode_id, ep.task.instruction, tuple(expert_sequence(ep)))
+    solved = [Plan(ep.episode_id, ep.task.instruction, tuple(expert_sequence(ep)), tuple(ep.task.skills))
               for ep in episodes if ep.task.level == HIGH]
     samples, seen = [], set()
     for plan in solved + list(plans):
