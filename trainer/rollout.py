@@ -37,7 +37,7 @@ from era_ros.contract import convert, topics
 from era_ros.contract.messages import AgentAction, Observation, TaskInfo
 from era_ros.graph.action_resend import RESEND_S, ActionResender
 from era_ros.graph.episode_client import EpisodeClient, EpisodeError
-from era_ros.graph.runner import GraphError, running_graph
+from era_ros.graph.runner import GraphError, init_rclpy, running_graph
 
 
 @dataclass
@@ -272,9 +272,7 @@ def environments(nodes: list[dict], namespaces: Sequence[str], context: ContextC
     """Start ``nodes`` (a sim and a reward node, say) in each namespace, each namespace through its own
     `era launch`, with the trainer's seats already on the topics, so each graph's readiness check sees the
     trainer as its actor. Yields the RolloutEnvs; stops every graph on exit."""
-    own_rclpy = not rclpy.ok()
-    if own_rclpy:
-        rclpy.init()
+    own_rclpy = init_rclpy()
     node = rclpy.create_node(node_name)
     executor = SingleThreadedExecutor()
     executor.add_node(node)

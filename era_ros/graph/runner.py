@@ -14,12 +14,27 @@ from pathlib import Path
 
 import rclpy
 import yaml
+from rclpy.signals import SignalHandlerOptions
 
 from era_ros.graph.episode_client import EpisodeClient, EpisodeError
 
 
 class GraphError(RuntimeError):
     """The graph's launcher did not end cleanly; the message carries the end of its log."""
+
+
+def init_rclpy() -> bool:
+    """Start rclpy for a process whose main thread waits on episodes while executors spin in threads,
+    unless the caller already has; returns whether it did.
+
+    rclpy's signal handlers stay off. On SIGTERM theirs only shut the context down, so the main thread,
+    blocked on an episode, went on waiting: `era eval` ignored a SIGTERM for minutes, its graph still up
+    (tests/faults/test_signals.py). Python's SIGINT handler, and the `era` entry point's SIGTERM one,
+    raise KeyboardInterrupt in the main thread instead, and the graphs are stopped on the way out."""
+    if rclpy.ok():
+        return False
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    return True
 
 
 @contextlib.contextmanager
@@ -73,9 +88,7 @@ def attached_graphs(namespaces: list[str], timeout: float = 180.0):
 @contextlib.contextmanager
 def episode_clients(namespaces: list[str]):
     """One EpisodeClient per namespace, with rclpy started for them if the caller has not."""
-    own_rclpy = not rclpy.ok()
-    if own_rclpy:
-        rclpy.init()
+    own_rclpy = init_rclpy()
     clients = []
     try:
         for namespace in namespaces:

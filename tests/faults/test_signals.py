@@ -1,18 +1,24 @@
 """One SIGINT or SIGTERM ends the agent node promptly in every phase: while it loads its model, while it
 idles, and in the middle of a generation (the issue's report: once in about ten runs an agent stayed up
-after one SIGTERM). The default run tries each phase and signal once; `make test-slow` ten times each."""
+after one SIGTERM). The default run tries each phase and signal once; `make test-slow` ten times each.
+And `era eval`, which starts graphs of its own, stops them and itself on one signal."""
 from __future__ import annotations
 
+import os
 import random
 import signal
+import subprocess
+import threading
 import time
+from pathlib import Path
 
 import pytest
 import rclpy
 
-from tests.faults.test_node_faults import Node, Probe
+from tests.faults.test_node_faults import BIN, Node, Probe
 
 EXIT_WITHIN_S = 5.0
+EVAL_EXIT_WITHIN_S = 15.0   # it stops its graph first: each node's own exit, then the launcher's
 # A generation long enough to be still running one second after the turn is offered on any machine: a
 # quiet one writes the tiny model's 512 tokens in 0.8 s, so use most of its 8,192 positions.
 LONG_GENERATION = 7000
@@ -68,3 +74,62 @@ def test_one_signal_stops_the_agent_node_in_every_phase(home, phase, sig):
 def test_one_signal_stops_the_agent_node_in_every_phase_ten_times(home, phase, sig):
     for attempt in range(1, 11):
         signal_in_phase(home, phase, sig, attempt)
+
+
+def _descendants(pid: int) -> set[int]:
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:   # ended while we looked
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    out, todo = set(), [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            out.add(child)
+            todo.append(child)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_one_signal_stops_era_eval_and_the_graph_it_started(tmp_path, sig):
+    """`era eval` waits on episodes while DDS spins in threads; with rclpy's handlers a signal only shut the
+    context down, and it went on waiting for minutes (seen in the sixth session)."""
+    proc = subprocess.Popen([str(BIN / "era"), "eval", "--actor", "expert", "--suite", "low", "--subsets", "base",
+                             "--episodes", "50", "--image-size", "64", "--out", str(tmp_path / "eval")],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    lines: list[str] = []
+    threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True).start()
+    deadline = time.monotonic() + 180
+    while not any(line.startswith("[eval]") for line in lines):   # an episode has ended: mid-run
+        assert time.monotonic() < deadline and proc.poll() is None, "".join(lines[-30:])
+        time.sleep(0.05)
+    graph = _descendants(proc.pid)
+    names = {pid: Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ")[:120] for pid in graph}
+    assert len(graph) >= 3, f"expected the launcher, the sim node with its expert and the reward node: {names}"
+    start = time.monotonic()
+    proc.send_signal(sig)
+    try:
+        code = proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise AssertionError(f"era eval still running 60 s after one {sig.name}:\n{''.join(lines[-20:])}")
+    elapsed = time.monotonic() - start
+    time.sleep(0.5)
+    left = sorted(pid for pid in graph if _alive(pid))
+    assert not left, f"{sig.name}: processes of the graph left running: {left}"
+    assert code == 130, "".join(lines[-20:])
+    assert not (tmp_path / "eval" / "result.json").exists()   # no result that looks like a whole run
+    assert elapsed <= EVAL_EXIT_WITHIN_S, f"{elapsed:.1f} s after {sig.name}"
+    done = sum(line.startswith("[eval]") for line in lines)
+    print(f"[fault] era eval: exit code 130 {elapsed:.2f} s after one {sig.name}, its graph stopped, "
+          f"{done} of 50 episodes done")
