@@ -269,14 +269,20 @@ def test_action_id_lookups_ask_the_episodes_own_numbered_skill_set(episodes, tmp
     plans.write_text(json.dumps({"episode_id": "p0", "instruction": "Put an apple in the fridge.",
                                  "actions": [name for _, name in skills], "skills": skills}) + "\n"
                      + json.dumps({"episode_id": "p1", "instruction": "Slice a bread.",        # no skill set:
-                                   "actions": ["find a Bread", "slice the Bread"]}) + "\n")  # no lookups
+                                   "actions": ["find a Bread", "slice the Bread"]}) + "\n"   # no lookups
+                     + json.dumps({"episode_id": "p2", "instruction": "Put an apple in the fridge.",   # a repeat,
+                                   "actions": [name for _, name in skills],       # but another skill set:
+                                   "skills": [[i + 5, name] for i, name in skills]}) + "\n")  # lookups only
     default = build_prior(ENV_ANCHORED, [demo], plans=[plans])
     assert not [s for s in default if s.subtype == ACTION_IDS]   # off by default: not one of the paper's
     config = DatasetConfig(env_anchored=EnvAnchoredConfig(id_lookups_per_plan=2, ids_per_lookup=3))
     lookups = [s for s in build_prior(ENV_ANCHORED, [demo], plans=[plans], config=config) if s.subtype == ACTION_IDS]
-    assert sorted(s.episode_id for s in lookups) == sorted([demo.episode_id] * 2 + ["p0"] * 2)
+    assert sorted(s.episode_id for s in lookups) == sorted([demo.episode_id] * 2 + ["p0"] * 2 + ["p2"] * 2)
+    built = build_prior(ENV_ANCHORED, [demo], plans=[plans], config=config)
+    assert not [s for s in built if s.episode_id == "p2" and s.subtype != ACTION_IDS]   # its sequence is p0's
+    by_plan = {plan.episode_id: plan.skills for plan in load_plans([plans])} | {demo.episode_id: demo.task.skills}
     for s in lookups:
-        numbered = demo.task.skills if s.episode_id == demo.episode_id else load_plans([plans])[0].skills
+        numbered = by_plan[s.episode_id]
         assert s.system == system_prompt(HIGH, list(numbered)) and s.image is None and s.prior == ENV_ANCHORED
         asked = re.findall(r"'([^']+)'", s.user)
         answers = re.findall(r"Next I will (.+?): \[(\d+), '(.+?)'\]\.", s.response)

@@ -228,9 +228,14 @@ def _high_level(plan: Plan, config: EnvAnchoredConfig, rng: random.Random) -> li
             while shuffled == actions:
                 rng.shuffle(shuffled)
             out.append(sample(REORDERING, reordering_sample(instruction, actions, shuffled)))
+    return out
+
+
+def _lookups(plan: Plan, config: EnvAnchoredConfig, rng: random.Random) -> list[Sample]:
+    out = []
     for _ in range(config.id_lookups_per_plan if plan.skills else 0):
-        system, user, response = action_id_sample(plan.skills, rng.sample(plan.skills, min(config.ids_per_lookup,
-                                                                                           len(plan.skills))))
+        asked = rng.sample(plan.skills, min(config.ids_per_lookup, len(plan.skills)))
+        system, user, response = action_id_sample(plan.skills, asked)
         out.append(Sample(prior=ENV_ANCHORED, system=system, user=user, image=None, response=response,
                           subtype=ACTION_IDS, level=HIGH, episode_id=plan.episode_id))
     return out
@@ -298,18 +303,22 @@ def to_ratio(samples: list[Sample], ratio: Sequence[int], rng: random.Random) ->
 
 def build_env_anchored(episodes: Iterable[Episode], config: EnvAnchoredConfig | None = None,
                        plans: Sequence[Plan] = ()) -> list[Sample]:
-    """Masked-action, reordering (and action-id lookup) samples from the high-level episodes' solved
-    sequences and from ``plans`` (a sequence already seen is not repeated); grounding samples from every
-    low-level frame."""
+    """Masked-action and reordering samples from the high-level episodes' solved sequences and from
+    ``plans`` (a sequence already seen is not repeated), action-id lookups from every one of them that
+    has a skill set; grounding samples from every low-level frame."""
     config = config or EnvAnchoredConfig()
     episodes = [ep for ep in episodes if ep.task is not None]
     solved = [Plan(ep.episode_id, ep.task.instruction, tuple(expert_sequence(ep)), tuple(ep.task.skills))
               for ep in episodes if ep.task.level == HIGH]
     samples, seen = [], set()
     for plan in solved + list(plans):
-        if plan.actions and (plan.instruction, plan.actions) not in seen:
+        if not plan.actions:
+            continue
+        rng = random.Random(f"{config.seed}/{plan.episode_id}")
+        if (plan.instruction, plan.actions) not in seen:
             seen.add((plan.instruction, plan.actions))
-            samples += _high_level(plan, config, random.Random(f"{config.seed}/{plan.episode_id}"))
+            samples += _high_level(plan, config, rng)
+        samples += _lookups(plan, config, rng)   # a repeated sequence still comes with a skill set of its own
     grounding = [s for ep in episodes if ep.task.level == LOW
                  for s in _low_level(ep, config, random.Random(f"{config.seed}/{ep.episode_id}"))]
     return samples + to_ratio(grounding, config.grounding_ratio, random.Random(f"{config.seed}/ratio"))
