@@ -42,8 +42,11 @@ def _interrupt(signum, frame):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     # SIGTERM stops a command as Ctrl-C does, so its clean-up runs: the graphs it started are stopped,
-    # not orphaned (commands whose rclpy handles its own signals replace this).
-    signal.signal(signal.SIGTERM, _interrupt)
+    # not orphaned (commands whose rclpy handles its own signals replace this). SIGINT is set as well: a
+    # command started in the background by a non-interactive shell inherits it ignored, and `kill -INT`
+    # would do nothing (seen in a test run started with `nohup ... &`).
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, _interrupt)
     try:
         return int(args.func(args) or 0)
     except InputError as exc:
