@@ -45,8 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     # not orphaned (commands whose rclpy handles its own signals replace this). SIGINT is set as well: a
     # command started in the background by a non-interactive shell inherits it ignored, and `kill -INT`
     # would do nothing (seen in a test run started with `nohup ... &`).
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, _interrupt)
+    previous = {signum: signal.signal(signum, _interrupt) for signum in (signal.SIGINT, signal.SIGTERM)}
     try:
         return int(args.func(args) or 0)
     except InputError as exc:
@@ -54,6 +53,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    finally:   # a caller of main() in its own process gets its handlers back
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 if __name__ == "__main__":
