@@ -261,10 +261,12 @@ def plan_steps(stages: Sequence[Stage], epoch_steps: Sequence[int], max_steps: i
 # ----------------------------------------------------------------------------------------------------
 # Output: loss.csv, loss.png, checkpoints.
 
-def write_csv(path: Path, rows: Sequence[dict]) -> None:
-    with path.open("w", newline="") as fh:
+def write_csv(path: Path, rows: Sequence[dict], append: bool = False) -> None:
+    """The rows as loss.csv; ``append`` adds them to the file instead (its header is written already)."""
+    with path.open("a" if append else "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
-        writer.writeheader()
+        if not append:
+            writer.writeheader()
         writer.writerows(rows)
 
 
@@ -474,6 +476,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     global_step = state["global_step"] if state else 0
     if procs.main:
         out.mkdir(parents=True, exist_ok=True)
+        write_csv(out / "loss.csv", history)   # the header, and a resumed run's rows so far
         print(plan_summary(cfg, stages, datasets, stage_steps, procs.world, sum(p.numel() for p in params), bf16),
               flush=True)
     bar = tqdm(total=sum(stage_steps), initial=global_step, disable=not (procs.main and cfg.progress),
@@ -508,7 +511,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
                                 "epoch": epoch + 1, "loss": round(loss, 6), "lr": lr, "grad_norm": round(grad_norm, 6),
                                 "samples": int(samples), "tokens": int(tokens),
                                 "elapsed_s": round(time.perf_counter() - start, 3)})
-                write_csv(out / "loss.csv", history)   # a run is followed by its loss.csv, bar or no bar
+                write_csv(out / "loss.csv", history[-1:], append=True)   # followed as it goes, bar or no bar
             bar.update(1)
             bar.set_postfix(stage=stage_index + 1, epoch=epoch + 1, loss=f"{loss:.4f}", lr=f"{lr:.2e}", refresh=False)
 

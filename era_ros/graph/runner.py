@@ -29,8 +29,9 @@ def init_rclpy() -> bool:
 
     rclpy's signal handlers stay off. On SIGTERM theirs only shut the context down, so the main thread,
     blocked on an episode, went on waiting: `era eval` ignored a SIGTERM for minutes, its graph still up
-    (tests/faults/test_signals.py). Python's SIGINT handler, and the `era` entry point's SIGTERM one,
-    raise KeyboardInterrupt in the main thread instead, and the graphs are stopped on the way out."""
+    (tests/faults/test_signals.py). The `era` entry point's SIGINT and SIGTERM handlers (or Python's own
+    SIGINT one) raise KeyboardInterrupt in the main thread instead, and the graphs are stopped on the way
+    out."""
     if rclpy.ok():
         return False
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
