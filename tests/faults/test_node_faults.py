@@ -231,9 +231,10 @@ pub = node.create_publisher(AgentAction, topics.ACTION, topics.QOS[topics.ACTION
 end = time.monotonic() + 30
 while pub.get_subscription_count() < 2 and time.monotonic() < end:
     time.sleep(0.01)
-print("storm", flush=True)
 for i in range(count):   # the last episode's steps and another episode's: all stale
     pub.publish(AgentAction(episode_id=episode if i % 2 else "no-such-episode", step=i % 15, kind="none"))
+    if i == 2000:   # the episode starts inside the flood, not before its first message has arrived
+        print("storm", flush=True)
 print("sent", count, flush=True)
 time.sleep(2.0)
 """
