@@ -37,6 +37,7 @@ from transformers import get_cosine_schedule_with_warmup
 
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import Prompt
+from era_ros.agent_framework.response import ACTION_END, ACTION_START
 from era_ros.cli.errors import InputError
 from trainer.data_parallel import Processes, init_processes, rng_state, set_rng_state
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, READING, TRAJ_AUG, Sample
@@ -99,6 +100,10 @@ class EPLConfig:
     loss_reduction: str = field(default="token", metadata={
         "help": "token: mean NLL over the global batch's response tokens (the HF Trainer recipe the paper built "
                 "on); sample: sum over each response, mean over samples (the paper's formula written out)"})
+    action_weight: float = field(default=1.0, metadata={
+        "help": "weight of the action's tokens (after <|action_start|>, up to <|action_end|>) in the loss; 1 is "
+                "the paper's plain NLL. The action is a few tokens after a thought of a hundred or more, so a "
+                "model can fit the thought and still guess the skill id or the coordinates (ours, not the paper's)"})
     freeze_vision: bool = field(default=True, metadata={"help": "freeze the ViT, as the paper does"})
     train_merger: bool = field(default=True, metadata={
         "help": "with freeze_vision, keep training the patch merger (the vision-to-text projector)"})
@@ -344,6 +349,8 @@ def stage_datasets(cfg: EPLConfig, stages: Sequence[Stage], data: Mapping[str, S
                          f"{cfg.micro_batch_size} x {world} process(es)")
     if cfg.loss_reduction not in ("token", "sample"):
         raise InputError(f"loss_reduction must be token or sample, not {cfg.loss_reduction!r}")
+    if cfg.action_weight <= 0:
+        raise InputError(f"action_weight must be above 0, not {cfg.action_weight}")
     if cfg.bf16 not in ("auto", "on", "off"):
         raise InputError(f"bf16 must be auto, on or off, not {cfg.bf16!r}")
     return datasets
@@ -423,15 +430,28 @@ def plan_summary(cfg: EPLConfig, stages: Sequence[Stage], datasets: Sequence[Seq
 # ----------------------------------------------------------------------------------------------------
 # One optimizer step.
 
+def action_weights(labels: torch.Tensor, action_ids: tuple[int, int], weight: float) -> torch.Tensor:
+    """Per-position loss weights for ``labels``: ``weight`` from the token after each <|action_start|> up to
+    and including its <|action_end|>, 1 elsewhere (the mask of ignored positions is the caller's)."""
+    start, end = action_ids
+    opened = torch.cumsum(labels == start, dim=-1)
+    closed = torch.cumsum(labels == end, dim=-1) - (labels == end).long()   # an end token is still inside
+    inside = (opened > closed) & (labels != start)
+    return torch.where(inside, weight, 1.0)
+
+
 def train_step(forward: torch.nn.Module, micro_batches: Sequence[dict[str, torch.Tensor]],
                params: Sequence[torch.nn.Parameter], optimizer: torch.optim.Optimizer, scheduler: LambdaLR,
-               cfg: EPLConfig, procs: Processes, bf16: bool) -> tuple[float, float, float, float, float]:
+               cfg: EPLConfig, procs: Processes, bf16: bool,
+               action_ids: tuple[int, int] = (-1, -1)) -> tuple[float, float, float, float, float]:
     """Forward and backward over this process's micro-batches of one global batch, then clip and step.
 
     The loss is divided by the response tokens (or samples) of the whole global batch, counted before any
     forward, so that gradient accumulation and DDP give exactly the gradient of the one big batch. DDP
     synchronises the gradients on the last micro-batch only. Returns this process's summed NLL, the global
-    batch's tokens and samples, the gradient norm before clipping and the learning rate the step used."""
+    batch's tokens and samples, the gradient norm before clipping and the learning rate the step used.
+    ``action_ids`` are the token ids of <|action_start|> and <|action_end|>, for ``cfg.action_weight``; the
+    NLL returned is the plain, unweighted one, so loss curves stay comparable across weights."""
     n_tokens = sum(int((b["labels"][:, 1:] != IGNORE_INDEX).sum()) for b in micro_batches)
     n_samples = sum(b["labels"].shape[0] for b in micro_batches)
     global_tokens, global_samples = procs.all_sum(n_tokens, n_samples)
@@ -443,11 +463,14 @@ def train_step(forward: torch.nn.Module, micro_batches: Sequence[dict[str, torch
         sync = nullcontext() if procs.world == 1 or i == len(micro_batches) - 1 else forward.no_sync()
         with sync, torch.autocast(procs.device.split(":")[0], dtype=torch.bfloat16, enabled=bf16):
             logits, offset = forward(**inputs)
-            nll = F.cross_entropy(logits[:, :-1].flatten(0, 1).float(), labels[:, offset + 1:].flatten(),
-                                  ignore_index=IGNORE_INDEX, reduction="sum")
+            targets = labels[:, offset + 1:]
+            token_nll = F.cross_entropy(logits[:, :-1].flatten(0, 1).float(), targets.flatten(),
+                                        ignore_index=IGNORE_INDEX, reduction="none")
+            weighted = token_nll if cfg.action_weight == 1.0 else token_nll * action_weights(
+                targets, action_ids, cfg.action_weight).flatten()
             # DDP averages gradients over ranks: scale by world to get the global sum / denominator.
-            (nll * procs.world / denominator).backward()
-        nll_sum += nll.item()
+            (weighted.sum() * procs.world / denominator).backward()
+        nll_sum += token_nll.sum().item()
     grad_norm = torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm or math.inf).item()
     lr = scheduler.get_last_lr()[0]
     optimizer.step()
@@ -472,6 +495,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     policy, forward, params = setup_model(cfg, str(resume_dir) if state else cfg.model, procs, datasets)
     bf16 = cfg.bf16 == "on" or (cfg.bf16 == "auto" and procs.use_cuda and torch.cuda.is_bf16_supported())
     pad_id = policy.tokenizer.pad_token_id
+    action_ids = tuple(policy.tokenizer.convert_tokens_to_ids(t) for t in (ACTION_START, ACTION_END))
     history: list[dict] = state["history"] if state else []
     global_step = state["global_step"] if state else 0
     if procs.main:
@@ -497,7 +521,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
             micro_batches = [collate([encode_sample(policy, dataset[i], cfg.max_seq_length) for i in indices], pad_id)
                              for indices in rank_micro_batches(batch, procs.rank, procs.world, cfg.micro_batch_size)]
             nll_sum, tokens, samples, grad_norm, lr = train_step(forward, micro_batches, params, optimizer, scheduler,
-                                                                  cfg, procs, bf16)
+                                                                  cfg, procs, bf16, action_ids)
             stage_step += 1
             global_step += 1
             samples_seen += int(samples)

@@ -48,6 +48,9 @@ def add_epl_parser(subparsers) -> argparse.ArgumentParser:
                    "high-level environment-anchored prior (with --bags)")
     p.add_argument("--id-lookups", type=int, default=0, metavar="N", help="action-id lookup samples per plan in the "
                    "environment-anchored prior (EnvAnchoredConfig.id_lookups_per_plan; 0: none; with --bags)")
+    p.add_argument("--renumbered-copies", type=int, default=0, metavar="N", help="copies of every high-level "
+                   "trajectory with its skill list shuffled and renumbered (TrajectoryConfig.renumbered_copies; "
+                   "0: none; with --bags)")
     add_config_flags(p, EPLConfig)
     p.set_defaults(corpus=None)
     return p
@@ -96,18 +99,20 @@ def _ppo(args) -> int:
 
 
 def samples_from_bags(bags: list[str], external: list[str], curriculum: str, plans: list[str] = (),
-                      id_lookups: int = 0) -> dict:
+                      id_lookups: int = 0, renumbered_copies: int = 0) -> dict:
     """{prior: [Sample]} for every prior the curriculum's stages use, built from recorded episodes."""
     from trainer.datasets import DatasetConfig, build_prior, load_episodes
     from trainer.epl import resolve_curriculum
     from trainer.priors.env_anchored import EnvAnchoredConfig
+    from trainer.priors.raw import TrajectoryConfig
 
     errors: list[str] = []
     episodes = load_episodes(bags, errors)
     for e in errors:
         print(f"warning: {e}", file=sys.stderr)
     priors = {p for stage in resolve_curriculum(curriculum) for p in stage.priors}
-    config = DatasetConfig(env_anchored=EnvAnchoredConfig(id_lookups_per_plan=id_lookups))
+    config = DatasetConfig(trajectory=TrajectoryConfig(renumbered_copies=renumbered_copies),
+                           env_anchored=EnvAnchoredConfig(id_lookups_per_plan=id_lookups))
     return {p: build_prior(p, episodes, external=external, plans=plans, config=config) for p in sorted(priors)}
 
 
@@ -130,7 +135,8 @@ def _epl(args) -> int:
         try:
             data = read_samples(args.data) if args.data else samples_from_bags(args.bags, args.external,
                                                                               cfg.curriculum, args.plans,
-                                                                              args.id_lookups)
+                                                                              args.id_lookups,
+                                                                              args.renumbered_copies)
         except (PlanFileError, SampleFileError) as exc:
             print(f"era train epl: error: {exc}", file=sys.stderr)
             return 2

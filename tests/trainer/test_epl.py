@@ -14,8 +14,9 @@ import torch  # noqa: E402
 
 from agent_node.policy import Prompt  # noqa: E402
 from agent_node.tiny_model import sample_dialogue  # noqa: E402
-from trainer.epl import (CURRICULA, IGNORE_INDEX, EPLConfig, Stage, collate, encode_sample,  # noqa: E402
-                         epoch_batches, plan_steps, plot_loss, rank_micro_batches, resolve_curriculum, train)
+from trainer.epl import (CURRICULA, IGNORE_INDEX, EPLConfig, Stage, action_weights, collate,  # noqa: E402
+                         encode_sample, epoch_batches, plan_steps, plot_loss, rank_micro_batches,
+                         resolve_curriculum, train)
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample, write_samples  # noqa: E402
 
 IMAGE_SIZE = 112
@@ -91,6 +92,47 @@ def test_padded_batch_masks_padding_and_matches_each_sample_alone(policy):
             ref = policy.model(**alone, use_cache=False).logits[0]
             keep = labels[row, :n] != IGNORE_INDEX
             torch.testing.assert_close(logits[row, :n][keep], ref[keep], atol=2e-4, rtol=1e-4)
+
+
+def test_action_weight_covers_the_action_and_its_end_token_and_nothing_else(policy):
+    tok = policy.tokenizer
+    ids = tuple(tok.convert_tokens_to_ids(t) for t in ("<|action_start|>", "<|action_end|>"))
+    samples = make_samples(TRAJ_AUG, 2, seed=4, text_only=(0, 1))
+    batch = collate([encode_sample(policy, s, 8192) for s in samples], tok.pad_token_id)
+    weights = action_weights(batch["labels"], ids, 7.0)
+    for row, sample in enumerate(samples):
+        heavy = (weights[row] == 7.0).nonzero()[:, 0]
+        action = sample.response.split("<|action_start|>")[1]
+        assert tok.decode(batch["input_ids"][row, heavy], skip_special_tokens=False) == action
+        assert set(weights[row].unique().tolist()) == {1.0, 7.0}
+
+
+def _action_nll(model_dir, samples) -> float:
+    """Mean NLL of the action tokens (after <|action_start|>, through <|action_end|>) under the model."""
+    from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+
+    policy = HFPolicy(HFPolicyConfig(model=str(model_dir), device="cpu"))
+    tok = policy.tokenizer
+    ids = tuple(tok.convert_tokens_to_ids(t) for t in ("<|action_start|>", "<|action_end|>"))
+    batch = collate([encode_sample(policy, s, 8192) for s in samples], tok.pad_token_id)
+    labels = batch.pop("labels")
+    with torch.no_grad():
+        logits = policy.model(**batch, use_cache=False).logits[:, :-1]
+    nll = torch.nn.functional.cross_entropy(logits.flatten(0, 1), labels[:, 1:].flatten(), reduction="none")
+    heavy = (action_weights(labels[:, 1:], ids, 2.0) == 2.0).flatten()
+    return nll[heavy].mean().item()
+
+
+def test_a_heavier_action_weight_fits_the_action_sooner_and_logs_the_plain_loss(model_dir, tmp_path):
+    data = {TRAJ_AUG: make_samples(TRAJ_AUG, 4, seed=5, text_only=(0, 1, 2, 3))}
+    results, action_nll = {}, {}
+    for weight in (1.0, 10.0):
+        out = tmp_path / f"w{weight:g}"
+        results[weight] = train(config(model_dir, out, curriculum="traj_aug", lr=3e-3, batch_size=4,
+                                       micro_batch_size=4, max_steps=20, save_interval=0, action_weight=weight), data)
+        action_nll[weight] = _action_nll(out, data[TRAJ_AUG])
+    assert results[1.0].first_loss == pytest.approx(results[10.0].first_loss, rel=1e-6)   # unweighted, same init
+    assert action_nll[10.0] < 0.9 * action_nll[1.0], action_nll   # deterministic: without the weight, equal
 
 
 def test_curricula_are_the_papers_six_configurations():

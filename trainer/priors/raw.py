@@ -14,6 +14,7 @@ from era_ros.bags.reader import Episode
 from era_ros.agent_framework.context import ContextConfig
 from era_ros.agent_framework.response import parse_response
 from era_ros.agent_framework.turn_prompt import TurnPrompts
+from trainer.priors.renumbered import renumbered_copies
 from trainer.sample import RAW, Sample
 
 
@@ -27,6 +28,10 @@ class TrajectoryConfig:
         "help": "train on turns whose action the environment refused too; off, such a turn (a perturbed "
                 "expert's mistake) stays in the later turns' history, where its repair is learned, but is not "
                 "a target itself"})
+    renumbered_copies: int = field(default=0, metadata={
+        "help": "high level: this many more copies of every trajectory, each with the episode's skill list "
+                "shuffled and its ids renumbered everywhere, so the action id can only be copied from the list "
+                "(trainer.priors.renumbered; ours, not the paper's; 0: none)"})
 
 
 def usable(episode: Episode, config: TrajectoryConfig) -> bool:
@@ -53,7 +58,7 @@ def trajectory_samples(episode: Episode, responses: list[str], prior: str,
             samples.append(Sample(prior=prior, system=prompts.system, user=user, image=obs.image, response=response,
                                   level=task.level, episode_id=episode.episode_id, step=obs.step))
         prompts.record(obs.step, parse_response(response, task.level, task.skills))
-    return samples
+    return samples + renumbered_copies(samples, task.skills, config.renumbered_copies, episode.episode_id)
 
 
 def build_raw(episodes: Iterable[Episode], config: TrajectoryConfig | None = None) -> list[Sample]:
