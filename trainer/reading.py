@@ -6,7 +6,7 @@ a trajectory only the few coordinate tokens of an action are copies, among some 
 after 900 EPL steps on 1,646 raw samples the tiny "s" model still gave those tokens 4 nats and wrote
 numbers of its own (docs/results.md). Every response of this corpus is a copy of something in its prompt:
 an entry looked up by key, a list repeated in order, the key that holds a value, an action of the
-interaction history, the position of a named object. Nothing in it is about the tasks (no instructions,
+interaction history, the position of a named object, a line of text word for word. Nothing in it is about the tasks (no instructions,
 plans, gripper rules or images), so the model is no better at an episode afterwards (docs/results.md);
 EPL still has to teach all of that.
 
@@ -70,12 +70,28 @@ def _history(rng: random.Random) -> tuple[str, str]:
     return f"interaction_history: {json.dumps(steps)}\n{question}", answer
 
 
+WORDS = ("put", "pick", "up", "place", "heat", "chill", "clean", "slice", "find", "open", "close", "turn", "on",
+         "off", "move", "stack", "a", "an", "the", "two", "in", "into", "of", "and", "then", "it", "apple", "mug",
+         "egg", "spoon", "bowl", "cup", "plate", "knife", "bread", "tomato", "lettuce", "potato", "book", "fridge",
+         "microwave", "cabinet", "drawer", "table", "counter", "sink", "lamp", "shelf", "box", "red", "green")
+KEYS = ("instruction", "note", "message", "title")
+
+
+def _sentence(rng: random.Random) -> tuple[str, str]:
+    """A line of free text repeated word for word (the high-level thought quotes its instruction so):
+    random words, so the line can only be copied, never recalled."""
+    keys = rng.sample(KEYS, rng.randint(1, 3))
+    lines = {k: " ".join(rng.choice(WORDS) for _ in range(rng.randint(3, 12))).capitalize() + "." for k in keys}
+    key = rng.choice(keys)
+    return "\n".join(f"{k}: {v}" for k, v in lines.items()) + f"\nRepeat the {key}.", lines[key]
+
+
 def reading_samples(count: int, seed: int = 0) -> list[Sample]:
     """``count`` text-only samples, the same for the same arguments."""
     rng = random.Random(seed)
     samples = []
     for i in range(count):
-        kind = rng.choice((_numbered, _named, _history))
+        kind = rng.choice((_numbered, _named, _history, _sentence))
         user, response = kind(rng)
         samples.append(Sample(READING, "", user, None, response, subtype=kind.__name__[1:], step=i))
     return samples

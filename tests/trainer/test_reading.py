@@ -20,7 +20,7 @@ def test_corpus_is_deterministic_text_only_and_has_every_kind():
     a, b = reading_samples(300, seed=3), reading_samples(300, seed=3)
     assert [(s.user, s.response) for s in a] == [(s.user, s.response) for s in b]
     assert [s.user for s in reading_samples(20, seed=4)] != [s.user for s in a[:20]]
-    assert {s.subtype for s in a} == {"numbered", "named", "history"}
+    assert {s.subtype for s in a} == {"numbered", "named", "history", "sentence"}
     assert all(s.prior == READING and s.image is None and s.system == "" for s in a)
 
 
@@ -33,6 +33,9 @@ def test_every_response_is_copied_from_its_prompt():
             position = str(numbers(question))
             assert (f'"{s.response}": {position}' in context
                     or f"a {s.response.removeprefix('the ')} at {position}" in context), s
+        elif question.startswith("Repeat the "):   # the whole value of the named line, and nothing else
+            key = question.removeprefix("Repeat the ").removesuffix(".")
+            assert f"{key}: {s.response}\n" in context and s.response.endswith("."), s
         elif question == "List every position in order.":
             positions = [json.loads(f"[{p}]") for p in re.findall(r"\[([\d, ]+)\]", context)]
             assert json.loads(f"[{s.response}]") == positions, s
