@@ -101,7 +101,7 @@ class EPLConfig:
         "help": "token: mean NLL over the global batch's response tokens (the HF Trainer recipe the paper built "
                 "on); sample: sum over each response, mean over samples (the paper's formula written out)"})
     action_weight: float = field(default=1.0, metadata={
-        "help": "weight of the action's tokens (after <|action_start|>, up to <|action_end|>) in the loss; 1 is "
+        "help": "weight of the action's tokens (after <|action_start|>, through <|action_end|>) in the loss; 1 is "
                 "the paper's plain NLL. The action is a few tokens after a thought of a hundred or more, so a "
                 "model can fit the thought and still guess the skill id or the coordinates (ours, not the paper's)"})
     freeze_vision: bool = field(default=True, metadata={"help": "freeze the ViT, as the paper does"})
@@ -443,7 +443,7 @@ def action_weights(labels: torch.Tensor, action_ids: tuple[int, int], weight: fl
 def train_step(forward: torch.nn.Module, micro_batches: Sequence[dict[str, torch.Tensor]],
                params: Sequence[torch.nn.Parameter], optimizer: torch.optim.Optimizer, scheduler: LambdaLR,
                cfg: EPLConfig, procs: Processes, bf16: bool,
-               action_ids: tuple[int, int] = (-1, -1)) -> tuple[float, float, float, float, float]:
+               action_ids: tuple[int, int]) -> tuple[float, float, float, float, float]:
     """Forward and backward over this process's micro-batches of one global batch, then clip and step.
 
     The loss is divided by the response tokens (or samples) of the whole global batch, counted before any
