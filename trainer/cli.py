@@ -10,15 +10,13 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
-from dataclasses import fields
 
 from era_ros.agent_framework.context import approximate_token_count
 from era_ros.contract.messages import HIGH, LOW
 from era_ros.cli.report import add_report_command, report
-from trainer.datasets import PRIORS, DatasetConfig, build_prior, load_episodes
-from trainer.priors.env_anchored import SUBTYPES, EnvAnchoredConfig, PlanFileError
+from trainer.datasets import PRIORS, add_pool_flags, build_prior, load_episodes, pool_config
+from trainer.priors.env_anchored import SUBTYPES, PlanFileError
 from trainer.priors.external import OPENO1, SPACETHINKER, ExternalDataError
-from trainer.priors.raw import TrajectoryConfig
 from trainer.run_config import comma_tuple
 from trainer.sample import ENV_ANCHORED, EXTERNAL, RAW, TRAJ_AUG, Sample, write_samples
 
@@ -30,8 +28,6 @@ DATASET_NAMES = {"": "--", "masked_action_modeling": "Masked Action Modeling",
                  "relative_grounding": "Relative Grounding", "combined_grounding": "Comb. Grounding",
                  OPENO1: "OpenO1-SFT", SPACETHINKER: "SpaceThinker"}
 assert set(DATASET_NAMES) >= {s for subtypes in SUBTYPES.values() for s in subtypes}
-ID_LOOKUPS_HELP = next(f for f in fields(EnvAnchoredConfig) if f.name == "id_lookups_per_plan").metadata["help"]
-RENUMBERED_HELP = next(f for f in fields(TrajectoryConfig) if f.name == "renumbered_copies").metadata["help"]
 
 
 def token_counter(model: str | None) -> tuple[Callable[[str], int], str]:
@@ -64,8 +60,7 @@ def build_priors(args, priors) -> tuple[int, dict[str, list[Sample]], list[str]]
     errors: list[str] = []
     episodes = load_episodes(args.bags, errors)
     data = {}
-    config = DatasetConfig(trajectory=TrajectoryConfig(renumbered_copies=args.renumbered_copies),
-                           env_anchored=EnvAnchoredConfig(id_lookups_per_plan=args.id_lookups))
+    config = pool_config(args.id_lookups, args.renumbered_copies)
     for name in priors:
         try:
             data[name] = build_prior(name, episodes, external=args.external or (), plans=args.plans or (),
@@ -115,8 +110,7 @@ def register(subparsers) -> None:
     s.add_argument("--plans", nargs="+", metavar="FILE", help="`era sim plans` JSONL files (high-level "
                    "environment-anchored prior)")
     s.add_argument("--model", help="model folder whose tokenizer counts the tokens (default: approximate count)")
-    s.add_argument("--id-lookups", type=int, default=0, metavar="N", help=ID_LOOKUPS_HELP)
-    s.add_argument("--renumbered-copies", type=int, default=0, metavar="N", help=RENUMBERED_HELP)
+    add_pool_flags(s)
     b = add_report_command(sub, "build", run_build, "write prior samples to a file for `era train epl --data`",
                            __doc__, "output, episodes, samples{prior: count}, errors.")
     b.add_argument("bags", nargs="+", help="bag folders, or folders holding bags")
@@ -124,5 +118,4 @@ def register(subparsers) -> None:
     b.add_argument("--priors", type=comma_tuple(str), default=PRIORS, help=f"comma-separated, of {', '.join(PRIORS)}")
     b.add_argument("--external", nargs="+", metavar="FILE", help="local OpenO1-SFT / SpaceThinker files")
     b.add_argument("--plans", nargs="+", metavar="FILE", help="`era sim plans` JSONL files")
-    b.add_argument("--id-lookups", type=int, default=0, metavar="N", help=ID_LOOKUPS_HELP)
-    b.add_argument("--renumbered-copies", type=int, default=0, metavar="N", help=RENUMBERED_HELP)
+    add_pool_flags(b)

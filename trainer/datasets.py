@@ -4,7 +4,7 @@ order; this module only knows how each is made)."""
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from era_ros.bags.reader import Episode, find_bags, read_bags
@@ -25,6 +25,20 @@ class DatasetConfig:
         "help": "environment-anchored priors: masking, shuffling and grounding options"})
     external: ExternalConfig = field(default_factory=ExternalConfig, metadata={
         "help": "external-knowledge priors: how many rows of each local file"})
+
+
+def add_pool_flags(parser) -> None:
+    """The two sample options of ours (not the paper's) that `era dataset` and `era train epl --bags`
+    share, with the help of the config fields they set; read back by ``pool_config``."""
+    helps = {f.name: f.metadata["help"] for cls in (EnvAnchoredConfig, TrajectoryConfig) for f in fields(cls)}
+    parser.add_argument("--id-lookups", type=int, default=0, metavar="N", help=helps["id_lookups_per_plan"])
+    parser.add_argument("--renumbered-copies", type=int, default=0, metavar="N", help=helps["renumbered_copies"])
+
+
+def pool_config(id_lookups: int = 0, renumbered_copies: int = 0) -> DatasetConfig:
+    """The dataset settings of ``add_pool_flags``' flags, everything else at its default."""
+    return DatasetConfig(trajectory=TrajectoryConfig(renumbered_copies=renumbered_copies),
+                         env_anchored=EnvAnchoredConfig(id_lookups_per_plan=id_lookups))
 
 
 def load_episodes(paths: Iterable[str | Path], errors: list[str] | None = None) -> list[Episode]:

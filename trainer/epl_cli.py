@@ -33,6 +33,7 @@ def register(subparsers) -> None:
 
 
 def add_epl_parser(subparsers) -> argparse.ArgumentParser:
+    from trainer.datasets import add_pool_flags
     from trainer.epl import EPLConfig
 
     p = add_report_command(subparsers, "epl", _epl, "Embodied Prior Learning: staged SFT with loss on response "
@@ -46,11 +47,7 @@ def add_epl_parser(subparsers) -> argparse.ArgumentParser:
                    "files for the external-knowledge prior (with --bags)")
     p.add_argument("--plans", nargs="*", default=[], help="`era sim plans` JSONL files: more task plans for the "
                    "high-level environment-anchored prior (with --bags)")
-    p.add_argument("--id-lookups", type=int, default=0, metavar="N", help="action-id lookup samples per plan in the "
-                   "environment-anchored prior (EnvAnchoredConfig.id_lookups_per_plan; 0: none; with --bags)")
-    p.add_argument("--renumbered-copies", type=int, default=0, metavar="N", help="copies of every high-level "
-                   "trajectory with its skill list shuffled and renumbered (TrajectoryConfig.renumbered_copies; "
-                   "0: none; with --bags)")
+    add_pool_flags(p)   # with --bags
     add_config_flags(p, EPLConfig)
     p.set_defaults(corpus=None)
     return p
@@ -101,18 +98,15 @@ def _ppo(args) -> int:
 def samples_from_bags(bags: list[str], external: list[str], curriculum: str, plans: list[str] = (),
                       id_lookups: int = 0, renumbered_copies: int = 0) -> dict:
     """{prior: [Sample]} for every prior the curriculum's stages use, built from recorded episodes."""
-    from trainer.datasets import DatasetConfig, build_prior, load_episodes
+    from trainer.datasets import build_prior, load_episodes, pool_config
     from trainer.epl import resolve_curriculum
-    from trainer.priors.env_anchored import EnvAnchoredConfig
-    from trainer.priors.raw import TrajectoryConfig
 
     errors: list[str] = []
     episodes = load_episodes(bags, errors)
     for e in errors:
         print(f"warning: {e}", file=sys.stderr)
     priors = {p for stage in resolve_curriculum(curriculum) for p in stage.priors}
-    config = DatasetConfig(trajectory=TrajectoryConfig(renumbered_copies=renumbered_copies),
-                           env_anchored=EnvAnchoredConfig(id_lookups_per_plan=id_lookups))
+    config = pool_config(id_lookups, renumbered_copies)
     return {p: build_prior(p, episodes, external=external, plans=plans, config=config) for p in sorted(priors)}
 
 
