@@ -71,7 +71,7 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
     rows = ppo_train(PPOConfig(**{**PRESETS["embedded"], "model": str(work / "epl"), "out": str(work / "ppo"),
                                   "suite": level, "envs": 2, "iterations": args.ppo_iterations,
                                   "episodes_per_iteration": args.ppo_episodes, "train_episodes": args.demos,
-                                  "temperature": args.temperature,
+                                  "temperature": args.temperature, "actor_lr": args.actor_lr, "reward": args.reward,
                                   "image_size": args.image_size, "max_new_tokens": max_new_tokens, "seed": seed,
                                   "save_interval": 0, "record": False, "progress": False}))
     ppo_s = time.monotonic() - start
@@ -98,6 +98,8 @@ def table(cells: list[dict]) -> str:
 
 
 def main() -> None:
+    from trainer.ppo import PRESETS, REWARDS
+
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, help="results folder (finished cells are kept and not rerun)")
     p.add_argument("--levels", default="low,high", help="comma-separated: low, high")
@@ -112,6 +114,10 @@ def main() -> None:
     p.add_argument("--ppo-episodes", type=int, default=8, help="episodes per PPO iteration, over the 2 namespaces; "
                    "the iterations cycle through the demonstrated training episodes")
     p.add_argument("--temperature", type=float, default=1.0, help="PPO rollout sampling temperature")
+    p.add_argument("--actor-lr", type=float, default=PRESETS["embedded"]["actor_lr"],
+                   help="PPO actor learning rate (the embedded preset's by default)")
+    p.add_argument("--reward", default="all", choices=sorted(REWARDS), help="PPO reward components (outcome = "
+                   "success only)")
     p.add_argument("--size", default="xs", help="tiny model size")
     p.add_argument("--image-size", type=int, default=112, help="camera and model image side")
     args = p.parse_args()
