@@ -55,6 +55,7 @@ def add_epl_parser(subparsers) -> argparse.ArgumentParser:
 
 def add_reading_parser(subparsers) -> argparse.ArgumentParser:
     from trainer.epl import EPLConfig
+    from trainer.reading import DEFAULT_KINDS, KINDS
 
     p = add_report_command(subparsers, "reading", _epl, "reading pretraining of the tiny model before EPL "
                            "(trainer.reading)", "Train on the synthetic reading corpus of trainer.reading (responses "
@@ -63,6 +64,9 @@ def add_reading_parser(subparsers) -> argparse.ArgumentParser:
                            argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--samples", type=int, default=16000, help="corpus size (one epoch unless --max-steps)")
     p.add_argument("--corpus-seed", type=int, default=0, help="seed of the corpus")
+    p.add_argument("--kinds", default=",".join(DEFAULT_KINDS), help="comma-separated sample kinds, from "
+                   f"{', '.join(KINDS)}; 'line' (one line of distinct words to repeat) is the warm-up that "
+                   "makes the copy learnable, run first on its own (docs/epl.md)")
     add_config_flags(p, EPLConfig, skip=("curriculum", "epochs"))
     p.set_defaults(curriculum="reading", epochs=(), corpus="reading")
     return p
@@ -124,7 +128,11 @@ def _epl(args) -> int:
         from trainer.reading import reading_samples
         from trainer.sample import READING
 
-        data = {READING: reading_samples(args.samples, args.corpus_seed)}
+        try:
+            data = {READING: reading_samples(args.samples, args.corpus_seed, tuple(args.kinds.split(",")))}
+        except ValueError as exc:
+            print(f"era train reading: error: {exc}", file=sys.stderr)
+            return 2
     else:
         try:
             data = read_samples(args.data) if args.data else samples_from_bags(args.bags, args.external,

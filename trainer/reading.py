@@ -86,12 +86,27 @@ def _sentence(rng: random.Random) -> tuple[str, str]:
     return "\n".join(f"{k}: {v}" for k, v in lines.items()) + f"\nRepeat the {key}.", lines[key]
 
 
-def reading_samples(count: int, seed: int = 0) -> list[Sample]:
-    """``count`` text-only samples, the same for the same arguments."""
+def _line(rng: random.Random) -> tuple[str, str]:
+    """One line of distinct words repeated: the easy copy. Every word occurs once, so the word after the
+    last one copied is never in doubt; learnt first, it makes the harder kinds learnable (docs/results.md)."""
+    key = rng.choice(KEYS)
+    line = " ".join(rng.sample(WORDS, rng.randint(3, 12))).capitalize() + "."
+    return f"{key}: {line}\nRepeat the {key}.", line
+
+
+KINDS = {kind.__name__[1:]: kind for kind in (_numbered, _named, _history, _sentence, _line)}
+DEFAULT_KINDS = ("numbered", "named", "history", "sentence")
+
+
+def reading_samples(count: int, seed: int = 0, kinds: tuple[str, ...] = DEFAULT_KINDS) -> list[Sample]:
+    """``count`` text-only samples of the given kinds (drawn uniformly), the same for the same arguments."""
+    unknown = set(kinds) - set(KINDS)
+    if unknown or not kinds:
+        raise ValueError(f"unknown reading kind(s) {sorted(unknown)}; choose from {sorted(KINDS)}")
     rng = random.Random(seed)
     samples = []
     for i in range(count):
-        kind = rng.choice((_numbered, _named, _history, _sentence))
-        user, response = kind(rng)
-        samples.append(Sample(READING, "", user, None, response, subtype=kind.__name__[1:], step=i))
+        name = rng.choice(kinds)
+        user, response = KINDS[name](rng)
+        samples.append(Sample(READING, "", user, None, response, subtype=name, step=i))
     return samples

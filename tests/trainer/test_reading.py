@@ -6,7 +6,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from trainer.reading import reading_samples
+import pytest
+
+from trainer.reading import KINDS, reading_samples
 from trainer.sample import READING
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -24,8 +26,18 @@ def test_corpus_is_deterministic_text_only_and_has_every_kind():
     assert all(s.prior == READING and s.image is None and s.system == "" for s in a)
 
 
+def test_kinds_choose_the_samples_and_an_unknown_kind_is_named():
+    lines = reading_samples(50, seed=1, kinds=("line",))
+    assert {s.subtype for s in lines} == {"line"}
+    for s in lines:   # one keyed line, its words all different: the copy never has to choose
+        words = s.response.lower().removesuffix(".").split()
+        assert len(s.user.splitlines()) == 2 and len(set(words)) == len(words), s
+    with pytest.raises(ValueError, match="'poem'"):
+        reading_samples(5, kinds=("line", "poem"))
+
+
 def test_every_response_is_copied_from_its_prompt():
-    for s in reading_samples(400, seed=5):
+    for s in reading_samples(400, seed=5, kinds=tuple(KINDS)):
         question = s.user.splitlines()[-1]
         context = s.user[:-len(question)]
         if question.startswith("Which one is at"):
