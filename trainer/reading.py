@@ -2,13 +2,12 @@
 
 Qwen2.5-VL arrives at EPL able to quote its prompt: asked for the position of "object 3" in a list, it
 copies the three numbers. A randomly initialised model cannot, and EPL data teaches it slowly, because in
-a trajectory only the few coordinate tokens of an action are copies, among some fifty template tokens:
-after 900 EPL steps on 1,646 raw samples the tiny "s" model still gave those tokens 4 nats and wrote
-numbers of its own (docs/results.md). Every response of this corpus is a copy of something in its prompt:
-an entry looked up by key, a list repeated in order, the key that holds a value, an action of the
-interaction history, the position of a named object, a line of text word for word. Nothing in it is about the tasks (no instructions,
-plans, gripper rules or images), so the model is no better at an episode afterwards (docs/results.md);
-EPL still has to teach all of that.
+a trajectory only a few tokens of a response are copies, among many template tokens (docs/results.md
+has the measurements). Every response of this corpus is a copy of something in its prompt: an entry
+looked up by key, a list repeated in order, the key that holds a value, an action of the interaction
+history, the position of a named object, a line of text word for word. Nothing in it is about the tasks
+(no instructions, plans, gripper rules or images), so EPL still has to teach all of that. The kinds
+differ in how hard the copy is; `line`, the easiest, is meant to be learnt first (docs/epl.md).
 
 The text uses the vocabulary the agent's prompts use (JSON lists, object names, 7-number actions), as a
 pretraining corpus would contain such text; the numbers are uniform in the action ranges.
