@@ -86,8 +86,9 @@ def _sentence(rng: random.Random) -> tuple[str, str]:
 
 
 def _line(rng: random.Random) -> tuple[str, str]:
-    """One line of distinct words repeated: the easy copy. Every word occurs once, so the word after the
-    last one copied is never in doubt; learnt first, it makes the harder kinds learnable (docs/results.md)."""
+    """One line of distinct words repeated: the easy copy. No word occurs twice in the line, so the word
+    after the last one copied is never in doubt; learnt first, it makes the harder kinds learnable
+    (docs/results.md)."""
     key = rng.choice(KEYS)
     line = " ".join(rng.sample(WORDS, rng.randint(3, 12))).capitalize() + "."
     return f"{key}: {line}\nRepeat the {key}.", line
