@@ -72,6 +72,7 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
                                   "suite": level, "envs": 2, "iterations": args.ppo_iterations,
                                   "episodes_per_iteration": args.ppo_episodes, "train_episodes": args.demos,
                                   "temperature": args.temperature, "actor_lr": args.actor_lr, "reward": args.reward,
+                                  "target_kl": args.target_kl,
                                   "image_size": args.image_size, "max_new_tokens": max_new_tokens, "seed": seed,
                                   "save_interval": 0, "record": False, "progress": False}))
     ppo_s = time.monotonic() - start
@@ -79,7 +80,9 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
     return {"level": level, "seed": seed, "epl": {"steps": epl.steps, "first_loss": epl.first_loss,
                                                   "final_loss": epl.final_loss, "seconds": epl_s},
             "ppo": {"iterations": len(rows), "seconds": ppo_s, "episodes": sum(r["episodes"] for r in rows),
-                    "success_by_iteration": [r["success"] for r in rows]},
+                    "success_by_iteration": [r["success"] for r in rows],
+                    "actor_steps_by_iteration": [r["actor_steps"] for r in rows],
+                    "approx_kl_by_iteration": [r["approx_kl"] for r in rows]},
             "epl_only": epl_only, "epl_rl": with_rl}
 
 
@@ -116,6 +119,8 @@ def main() -> None:
     p.add_argument("--temperature", type=float, default=1.0, help="PPO rollout sampling temperature")
     p.add_argument("--actor-lr", type=float, default=PRESETS["embedded"]["actor_lr"],
                    help="PPO actor learning rate (the embedded preset's by default)")
+    p.add_argument("--target-kl", type=float, default=0.0, help="PPO: stop an iteration's actor steps once a "
+                   "mini-batch's approximate KL to the rollout policy passes this (0 = off)")
     p.add_argument("--reward", default="all", choices=sorted(REWARDS), help="PPO reward components (outcome = "
                    "success only)")
     p.add_argument("--size", default="xs", help="tiny model size")

@@ -77,6 +77,9 @@ class PPOConfig:
         "help": "average the policy loss over all tokens of the mini-batch instead of per response, then per turn"})
     entropy_coef: float = field(default=0.001, metadata={"help": "entropy bonus of the actor loss"})
     kl_coef: float = field(default=0.0, metadata={"help": "KL penalty to the EPL reference policy (0 = off, the paper)"})
+    target_kl: float = field(default=0.0, metadata={
+        "help": "skip the actor's remaining mini-batches of an iteration once one measures an approximate KL to "
+                "the rollout policy above this (0 = off, the paper); the critic goes on"})
     max_grad_norm: float = field(default=1.0, metadata={"help": "gradient-norm clip, actor and critic"})
     actor_lr: float = field(default=6e-7, metadata={"help": "actor AdamW learning rate (paper: 6e-7 low, 1e-6 high)"})
     critic_lr: float = field(default=1e-5, metadata={"help": "critic AdamW learning rate (paper: 1e-5)"})
@@ -212,12 +215,17 @@ def update_actor(actor: HFPolicy, reference: HFPolicy | None, optimizer, batch: 
             with torch.no_grad():
                 ref = [reference.response_logprobs(e.prompt, e.token_ids, cfg.temperature, cfg.top_p) for e in batch]
             loss = loss + cfg.kl_coef * kl_to_reference(new_logprobs, ref, cfg.token_mean)
-        (loss * n / n_all).backward()
         sums = [pg_loss.item() * n, ent.item() * n, stats.clip_fraction * tokens, stats.approx_kl * tokens]
-    step(optimizer, params, procs, cfg.max_grad_norm)
     pg, ent_, clipped, kl = procs.all_sum(*sums)
-    return {"policy_loss": pg / n_all, "entropy": ent_ / n_all, "clip_fraction": clipped / tokens_all,
-            "approx_kl": kl / tokens_all}
+    metrics = {"policy_loss": pg / n_all, "entropy": ent_ / n_all, "clip_fraction": clipped / tokens_all,
+               "approx_kl": kl / tokens_all}
+    # Every process sees the same summed KL, so all of them take this step or none does.
+    metrics["kl_stop"] = float(cfg.target_kl > 0 and metrics["approx_kl"] > cfg.target_kl)
+    if not metrics["kl_stop"]:
+        if batch:
+            (loss * n / n_all).backward()
+        step(optimizer, params, procs, cfg.max_grad_norm)
+    return metrics
 
 
 def minibatches(items: Sequence[Experience], size: int, rng: random.Random, procs: Processes) -> list[list[Experience]]:
@@ -247,6 +255,7 @@ def iteration_metrics(iteration: int, episodes: Sequence[EpisodeRecord], losses:
            "rollout_s": round(rollout_s, 3), "update_s": round(update_s, 3)}
     for key in ("policy_loss", "value_loss", "entropy", "clip_fraction", "approx_kl"):
         row[key] = mean([m[key] for m in losses if key in m])
+    row["actor_steps"] = sum(1 for m in losses if m.get("kl_stop") == 0.0)
     return row
 
 
@@ -369,10 +378,14 @@ def train(cfg: PPOConfig) -> list[dict]:
                     losses += [{"value_loss": update_critic(critic, critic_opt, mb, cfg, procs)}
                                for mb in minibatches(batch, cfg.minibatch_turns, rng, procs)]
             actor.model.train()
+            kl_stopped = False
             for _ in range(cfg.update_epochs):
                 batch = experiences(episodes, critic, cfg)
                 for mb in minibatches(batch, cfg.minibatch_turns, rng, procs):
-                    metrics = update_actor(actor, reference, actor_opt, mb, cfg, procs)
+                    metrics = {}
+                    if not kl_stopped:
+                        metrics = update_actor(actor, reference, actor_opt, mb, cfg, procs)
+                        kl_stopped = bool(metrics["kl_stop"])
                     metrics["value_loss"] = update_critic(critic, critic_opt, mb, cfg, procs)
                     losses.append(metrics)
             for env in envs:

@@ -128,3 +128,33 @@ def test_learning_curves_are_drawn(tmp_path):
         assert img.size == (800, 500)
         colours = img.convert("RGB").getcolors(maxcolors=1 << 20)
     assert len(colours) > 10     # lines, text and grid, not a blank canvas
+
+
+@pytest.mark.parametrize("target_kl, shift, steps", [(0.0, 0.5, True), (0.05, 0.5, False), (0.5, 0.5, True),
+                                                     (1e-6, 0.0, True)])
+def test_target_kl_skips_the_actor_step_once_the_policy_has_left_the_rollout_policy(policy, target_kl, shift,
+                                                                                    steps):
+    """Rollout log-probs ``shift`` nats below the current policy's give an approximate KL of
+    (e^shift - 1) - shift (0.149 for 0.5): above the target the actor keeps its weights, at or below it steps."""
+    from agent_node.tiny_model import sample_dialogue
+    from trainer.data_parallel import Processes
+    from trainer.ppo import Experience, PPOConfig, update_actor
+
+    system, user, _ = sample_dialogue(random.Random(5), "low")
+    prompt = Prompt(system, user, np.random.default_rng(5).integers(0, 256, (56, 56, 3), dtype=np.uint8))
+    g = policy.generate(prompt, SamplingOptions(max_new_tokens=8, temperature=1.0, seed=4))
+    n = len(g.token_ids)
+    exp = Experience(prompt, g.token_ids, torch.tensor(g.logprobs) - shift, torch.ones(n), torch.zeros(1),
+                     torch.ones(1))
+    params = [p for p in policy.model.parameters() if p.requires_grad]
+    before = [p.detach().clone() for p in params]
+    policy.model.train()
+    metrics = update_actor(policy, None, torch.optim.SGD(params, lr=1e-2), [exp],
+                           PPOConfig(target_kl=target_kl, temperature=1.0), Processes(0, 1, "cpu", False))
+    policy.model.eval()
+    moved = any(not torch.equal(a, b) for a, b in zip(before, params))
+    with torch.no_grad():
+        for p, b in zip(params, before):
+            p.copy_(b)                       # the module-wide policy stays as the other tests expect it
+    assert metrics["approx_kl"] == pytest.approx(math.expm1(shift) - shift, abs=2e-3)
+    assert moved == steps and metrics["kl_stop"] == float(not steps)
