@@ -5,7 +5,7 @@ copies the three numbers. A randomly initialised model cannot, and EPL data teac
 a trajectory only a few tokens of a response are copies, among many template tokens (docs/results.md
 has the measurements). Every response of this corpus is a copy of something in its prompt: an entry
 looked up by key, a list repeated in order, the key that holds a value, an action of the interaction
-history, the position of a named object, a line of text word for word. Nothing in it is about the tasks
+history, the position of a named object, a line of text word for word, the numbered entry of a name. Nothing in it is about the tasks
 (no instructions, plans, gripper rules or images), so EPL still has to teach all of that. The kinds
 differ in how hard the copy is; `line`, the easiest, is meant to be learnt first (docs/epl.md).
 
@@ -17,8 +17,8 @@ from __future__ import annotations
 import json
 import random
 
-from era_ros.contract.action_space import ANGLE_RANGE, COLORS, POSITION_RANGE
-from era_ros.agent_framework.prompts import history_entry
+from era_ros.contract.action_space import ANGLE_RANGE, COLORS, POSITION_RANGE, Skill
+from era_ros.agent_framework.prompts import format_skill_set, history_entry
 from trainer.sample import READING, Sample
 
 NAMES = ("star", "cube", "cylinder", "moon", "triangular prism", "container", "sponge", "shape sorter")
@@ -94,7 +94,20 @@ def _line(rng: random.Random) -> tuple[str, str]:
     return f"{key}: {line}\nRepeat the {key}.", line
 
 
-KINDS = {kind.__name__[1:]: kind for kind in (_numbered, _named, _history, _sentence, _line)}
+def _ids(rng: random.Random) -> tuple[str, str]:
+    """The entry of a named action in a numbered list, written as the agent writes its action: the id
+    comes first, so it must be found by the name that follows it in the list. Names share their words
+    (as 'find a Mug' and 'pick up the Mug' do), so only the whole name picks the entry."""
+    heads = list({" ".join(rng.sample(WORDS, rng.randint(1, 3))) for _ in range(rng.randint(2, 6))})
+    tails = rng.sample(WORDS, rng.randint(2, 9))
+    pairs = [f"{h} {t}" for h in heads for t in tails]     # all distinct: a head is all but the last word
+    names = rng.sample(pairs, min(len(pairs), rng.randint(4, 45)))
+    entries = [Skill(i, name) for i, name in enumerate(names)]
+    asked = rng.choice(entries)
+    return f"actions: {format_skill_set(entries)}\nWhich entry is '{asked.name}'?", f"[{asked.id}, '{asked.name}']"
+
+
+KINDS = {kind.__name__[1:]: kind for kind in (_numbered, _named, _history, _sentence, _line, _ids)}
 DEFAULT_KINDS = ("numbered", "named", "history", "sentence")
 
 

@@ -48,6 +48,11 @@ def test_every_response_is_copied_from_its_prompt():
         elif question.startswith("Repeat the "):   # the whole value of the named line, and nothing else
             key = question.removeprefix("Repeat the ").removesuffix(".")
             assert f"{key}: {s.response}\n" in context and s.response.endswith("."), s
+        elif question.startswith("Which entry is "):   # the one entry of that name, id and all
+            name = question.removeprefix("Which entry is '").removesuffix("'?")
+            entries = re.findall(r"\[(\d+), '([^']+)'\]", context)
+            assert [f"[{i}, '{n}']" for i, n in entries if n == name] == [s.response], s
+            assert [int(i) for i, _ in entries] == list(range(len(entries))), s
         elif question == "List every position in order.":
             positions = [json.loads(f"[{p}]") for p in re.findall(r"\[([\d, ]+)\]", context)]
             assert json.loads(f"[{s.response}]") == positions, s
