@@ -94,20 +94,29 @@ def _line(rng: random.Random) -> tuple[str, str]:
     return f"{key}: {line}\nRepeat the {key}.", line
 
 
-def _ids(rng: random.Random) -> tuple[str, str]:
-    """The entry of a named action in a numbered list, written as the agent writes its action: the id
-    comes first, so it must be found by the name that follows it in the list. Names share their words
-    (as 'find a Mug' and 'pick up the Mug' do), so only the whole name picks the entry."""
-    heads = list({" ".join(rng.sample(WORDS, rng.randint(1, 3))) for _ in range(rng.randint(2, 6))})
-    tails = rng.sample(WORDS, rng.randint(2, 9))
-    pairs = [f"{h} {t}" for h in heads for t in tails]     # all distinct: a head is all but the last word
-    names = rng.sample(pairs, min(len(pairs), rng.randint(4, 45)))
+def _entry(rng: random.Random, names: list[str]) -> tuple[str, str]:
     entries = [Skill(i, name) for i, name in enumerate(names)]
     asked = rng.choice(entries)
     return f"actions: {format_skill_set(entries)}\nWhich entry is '{asked.name}'?", f"[{asked.id}, '{asked.name}']"
 
 
-KINDS = {kind.__name__[1:]: kind for kind in (_numbered, _named, _history, _sentence, _line, _ids)}
+def _word_ids(rng: random.Random) -> tuple[str, str]:
+    """The entry of a one-word name in a numbered list, written as the agent writes its action: the id
+    comes first, so it must be found by the name that follows it in the list. The easy form of ``ids``."""
+    return _entry(rng, rng.sample(WORDS, rng.randint(3, 20)))
+
+
+def _ids(rng: random.Random) -> tuple[str, str]:
+    """The entry of a name of several words, which share their words with other names (as 'find a Mug'
+    and 'pick up the Mug' do), so only the whole name picks the entry."""
+    heads = list({" ".join(rng.sample(WORDS, rng.randint(1, 3))) for _ in range(rng.randint(2, 6))})
+    tails = rng.sample(WORDS, rng.randint(2, 9))
+    pairs = [f"{h} {t}" for h in heads for t in tails]     # all distinct: a head is all but the last word
+    return _entry(rng, rng.sample(pairs, min(len(pairs), rng.randint(4, 45))))
+
+
+KINDS = {kind.__name__[1:]: kind for kind in (_numbered, _named, _history, _sentence, _line, _word_ids,
+                                                      _ids)}
 DEFAULT_KINDS = ("numbered", "named", "history", "sentence")
 
 
