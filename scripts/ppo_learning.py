@@ -72,7 +72,7 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
                                   "suite": level, "envs": 2, "iterations": args.ppo_iterations,
                                   "episodes_per_iteration": args.ppo_episodes, "train_episodes": args.demos,
                                   "temperature": args.temperature, "actor_lr": args.actor_lr, "reward": args.reward,
-                                  "target_kl": args.target_kl,
+                                  "target_kl": args.target_kl, "norm_adv": args.norm_adv,
                                   "image_size": args.image_size, "max_new_tokens": max_new_tokens, "seed": seed,
                                   "save_interval": 0, "record": False, "progress": False}))
     ppo_s = time.monotonic() - start
@@ -121,6 +121,7 @@ def main() -> None:
                    help="PPO actor learning rate (the embedded preset's by default)")
     p.add_argument("--target-kl", type=float, default=0.0, help="PPO: stop an iteration's actor steps once a "
                    "mini-batch's approximate KL to the rollout policy passes this (0 = off)")
+    p.add_argument("--norm-adv", action="store_true", help="PPO: whiten the advantages of each iteration")
     p.add_argument("--reward", default="all", choices=sorted(REWARDS), help="PPO reward components (outcome = "
                    "success only)")
     p.add_argument("--size", default="xs", help="tiny model size")

@@ -67,6 +67,9 @@ class PPOConfig:
     gamma: float = field(default=0.99, metadata={"help": "discount gamma"})
     lam: float = field(default=0.99, metadata={"help": "GAE lambda"})
     gae: str = field(default=TURN, metadata={"help": f"advantage estimator: {', '.join(ESTIMATORS)} (ablation)"})
+    norm_adv: bool = field(default=False, metadata={
+        "help": "whiten the actor's advantages over the iteration's response tokens (all processes), as verl "
+                "and CleanRL do; off = the paper's equations. The value targets keep the raw advantages"})
     bootstrap_truncated: bool = field(default=False, metadata={
         "help": "bootstrap an episode cut off at the step limit from V(x_{T+1}); off = the paper's V = 0"})
     clip: float = field(default=0.2, metadata={"help": "PPO ratio clip epsilon"})
@@ -164,6 +167,17 @@ def experiences(episodes: Sequence[EpisodeRecord], critic: Critic, cfg: PPOConfi
             ret = (a[:1] if cfg.gae == TURN else a) + v
             out.append(Experience(turn.prompt, turn.token_ids, torch.tensor(turn.logprobs), a, v, ret))
     return out
+
+
+def whiten_advantages(batch: Sequence[Experience], procs: Processes) -> list[Experience]:
+    """Advantages shifted and scaled to mean 0, std 1 over every response token of the iteration. Without
+    it a critic that overestimates makes every advantage negative, and the update pushes down each sampled
+    token, format tokens included (docs/results.md)."""
+    flat = torch.cat([e.advantages for e in batch]) if batch else torch.zeros(0)
+    n, total, squares = procs.all_sum(float(flat.numel()), flat.sum().item(), (flat ** 2).sum().item())
+    mean = total / n
+    std = math.sqrt(max(squares / n - mean ** 2, 0.0))
+    return [dataclasses.replace(e, advantages=(e.advantages - mean) / (std + 1e-8)) for e in batch]
 
 
 def critic_values(critic: Critic, exp: Experience, gae: str) -> torch.Tensor:
@@ -381,6 +395,8 @@ def train(cfg: PPOConfig) -> list[dict]:
             kl_stopped = False
             for _ in range(cfg.update_epochs):
                 batch = experiences(episodes, critic, cfg)
+                if cfg.norm_adv:
+                    batch = whiten_advantages(batch, procs)
                 for mb in minibatches(batch, cfg.minibatch_turns, rng, procs):
                     metrics = {}
                     if not kl_stopped:

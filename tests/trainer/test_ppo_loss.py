@@ -158,3 +158,18 @@ def test_target_kl_skips_the_actor_step_once_the_policy_has_left_the_rollout_pol
             p.copy_(b)                       # the module-wide policy stays as the other tests expect it
     assert metrics["approx_kl"] == pytest.approx(math.expm1(shift) - shift, abs=2e-3)
     assert moved == steps and metrics["kl_stop"] == float(not steps)
+
+
+def test_whitened_advantages_have_mean_0_and_std_1_over_tokens_and_leave_the_value_targets():
+    from trainer.data_parallel import Processes
+    from trainer.ppo import Experience, whiten_advantages
+
+    turns = [(3, -2.0), (1, -1.0), (4, -0.5)]   # (tokens, A_t): all negative, as under an optimistic critic
+    batch = [Experience(None, [0] * n, torch.zeros(n), torch.full((n,), a), torch.tensor([1.0]),
+                        torch.tensor([a + 1.0])) for n, a in turns]
+    out = whiten_advantages(batch, Processes(0, 1, "cpu", False))
+    flat = torch.cat([e.advantages for e in out])
+    assert flat.mean().item() == pytest.approx(0.0, abs=1e-6)
+    assert flat.std(correction=0).item() == pytest.approx(1.0, abs=1e-5)
+    assert out[2].advantages[0] > 0 > out[0].advantages[0]       # the order of the turns is kept
+    assert [e.returns.item() for e in out] == [a + 1.0 for _, a in turns]
