@@ -78,19 +78,28 @@ class RosRobotPort:
         self.node.create_subscription(Bool, config.success_topic, self.on_success, 10)
         self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(self.node)
+        self.closing = threading.Event()
         self.thread = threading.Thread(target=self._spin, name="robot_port", daemon=True)
         self.thread.start()
 
     def _spin(self) -> None:
         try:
-            while self.node.context.ok():
+            while not self.closing.is_set() and self.node.context.ok():
                 self.executor.spin_once(timeout_sec=0.1)
         except ExternalShutdownException:
             pass
+        except Exception:
+            # SIGINT shuts the context down under a spin_once in progress, and what rclpy raises then
+            # varies; only an error while the node is still meant to run is one to report.
+            if self.node.context.ok() and not self.closing.is_set():
+                raise
 
     def close(self) -> None:
-        self.executor.shutdown()
+        """Stop the spin thread before the executor goes: shutting an executor down under a running
+        spin_once races with it."""
+        self.closing.set()
         self.thread.join(timeout=5)
+        self.executor.shutdown()
         self.node.destroy_node()
 
     # --- in ------------------------------------------------------------------------------------------
