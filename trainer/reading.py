@@ -5,8 +5,9 @@ copies the three numbers. A randomly initialised model cannot, and EPL data teac
 a trajectory only a few tokens of a response are copies, among many template tokens (docs/results.md
 has the measurements). Every response of this corpus is a copy of something in its prompt: an entry
 looked up by key, a list repeated in order, the key that holds a value, an action of the interaction
-history, the position of a named object, a line of text word for word, the numbered entry of a name. Nothing in it is about the tasks
-(no instructions, plans, gripper rules or images), so EPL still has to teach all of that. The kinds
+history, the position of a named object, a line of text word for word, the numbered entry of a name.
+Nothing in it is about the tasks (no instructions, plans, gripper rules or images), so EPL still has to
+teach all of that. The kinds
 differ in how hard the copy is; `line`, the easiest, is meant to be learnt first (docs/epl.md).
 
 The text uses the vocabulary the agent's prompts use (JSON lists, object names, 7-number actions), as a
@@ -109,14 +110,14 @@ def _word_ids(rng: random.Random) -> tuple[str, str]:
 def _ids(rng: random.Random) -> tuple[str, str]:
     """The entry of a name of several words, which share their words with other names (as 'find a Mug'
     and 'pick up the Mug' do), so only the whole name picks the entry."""
-    heads = list({" ".join(rng.sample(WORDS, rng.randint(1, 3))) for _ in range(rng.randint(2, 6))})
+    # dict, not set: a set's order of strings changes with the process's hash seed, and the corpus must not
+    heads = list(dict.fromkeys(" ".join(rng.sample(WORDS, rng.randint(1, 3))) for _ in range(rng.randint(2, 6))))
     tails = rng.sample(WORDS, rng.randint(2, 9))
     pairs = [f"{h} {t}" for h in heads for t in tails]     # all distinct: a head is all but the last word
     return _entry(rng, rng.sample(pairs, min(len(pairs), rng.randint(4, 45))))
 
 
-KINDS = {kind.__name__[1:]: kind for kind in (_numbered, _named, _history, _sentence, _line, _word_ids,
-                                                      _ids)}
+KINDS = {kind.__name__[1:]: kind for kind in (_numbered, _named, _history, _sentence, _line, _word_ids, _ids)}
 DEFAULT_KINDS = ("numbered", "named", "history", "sentence")
 
 

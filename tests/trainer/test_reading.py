@@ -26,6 +26,15 @@ def test_corpus_is_deterministic_text_only_and_has_every_kind():
     assert all(s.prior == READING and s.image is None and s.system == "" for s in a)
 
 
+def test_corpus_is_the_same_in_every_process():
+    """Python salts string hashes per process, so a corpus that walked a set of strings would differ."""
+    code = ("import hashlib; from trainer.reading import KINDS, reading_samples; print(hashlib.sha256("
+            "''.join(s.user + s.response for s in reading_samples(300, 3, tuple(KINDS))).encode()).hexdigest())")
+    digests = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT,
+                              env={**os.environ, "PYTHONHASHSEED": seed}).stdout for seed in ("1", "2")}
+    assert len(digests) == 1, digests
+
+
 def test_kinds_choose_the_samples_and_an_unknown_kind_is_named():
     lines = reading_samples(50, seed=1, kinds=("line",))
     assert {s.subtype for s in lines} == {"line"}
