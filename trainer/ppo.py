@@ -89,7 +89,7 @@ class PPOConfig:
     freeze_vision: bool = field(default=False, metadata={
         "help": "freeze the vision towers (paper: frozen at the high level, trained at the low level)"})
     critic_warmup: int = field(default=3, metadata={
-        "help": "critic-only passes over the initial rollout before the actor moves (paper: 3)"})
+        "help": "critic-only passes over the initial rollout; the actor first moves on the next one (paper: 3)"})
     temperature: float = field(default=1.0, metadata={"help": "rollout sampling temperature (evaluation is greedy)"})
     top_p: float = field(default=1.0, metadata={"help": "rollout nucleus mass"})
     max_new_tokens: int = field(default=512, metadata={"help": "response length limit per turn"})
@@ -253,6 +253,36 @@ def minibatches(items: Sequence[Experience], size: int, rng: random.Random, proc
     return chunks + [[] for _ in range(most - len(chunks))]
 
 
+def update(iteration: int, episodes: Sequence[EpisodeRecord], actor: HFPolicy, critic: Critic,
+           reference: HFPolicy | None, actor_opt, critic_opt, cfg: PPOConfig, rng: random.Random,
+           procs: Processes) -> list[dict]:
+    """The update phase of one iteration; the metrics of each mini-batch step.
+
+    Critic warm-up: the initial rollout trains only the critic, and the actor first moves on the next
+    rollout. Advantages scored by a critic just fitted to these very turns would be its residuals on
+    them, close to zero and mostly noise."""
+    losses: list[dict] = []
+    warmup = iteration == 0 and cfg.critic_warmup > 0
+    for _ in range(cfg.critic_warmup if warmup else 0):
+        batch = experiences(episodes, critic, cfg)
+        losses += [{"value_loss": update_critic(critic, critic_opt, mb, cfg, procs)}
+                   for mb in minibatches(batch, cfg.minibatch_turns, rng, procs)]
+    actor.model.train()
+    kl_stopped = False
+    for _ in range(0 if warmup else cfg.update_epochs):
+        batch = experiences(episodes, critic, cfg)
+        if cfg.norm_adv:
+            batch = whiten_advantages(batch, procs)
+        for mb in minibatches(batch, cfg.minibatch_turns, rng, procs):
+            metrics = {}
+            if not kl_stopped:
+                metrics = update_actor(actor, reference, actor_opt, mb, cfg, procs)
+                kl_stopped = bool(metrics["kl_stop"])
+            metrics["value_loss"] = update_critic(critic, critic_opt, mb, cfg, procs)
+            losses.append(metrics)
+    return losses
+
+
 def iteration_metrics(iteration: int, episodes: Sequence[EpisodeRecord], losses: list[dict], rollout_s: float,
                       update_s: float, retries: int) -> dict:
     turns = [t for ep in episodes for t in ep.turns]
@@ -385,25 +415,7 @@ def train(cfg: PPOConfig) -> list[dict]:
             rollout_s = time.monotonic() - start
             bar.set_postfix_str(f"iteration {iteration + 1}: update", refresh=True)
             start = time.monotonic()
-            losses: list[dict] = []
-            if iteration == 0:   # critic warm-up on the initial rollout, the actor held fixed
-                for _ in range(cfg.critic_warmup):
-                    batch = experiences(episodes, critic, cfg)
-                    losses += [{"value_loss": update_critic(critic, critic_opt, mb, cfg, procs)}
-                               for mb in minibatches(batch, cfg.minibatch_turns, rng, procs)]
-            actor.model.train()
-            kl_stopped = False
-            for _ in range(cfg.update_epochs):
-                batch = experiences(episodes, critic, cfg)
-                if cfg.norm_adv:
-                    batch = whiten_advantages(batch, procs)
-                for mb in minibatches(batch, cfg.minibatch_turns, rng, procs):
-                    metrics = {}
-                    if not kl_stopped:
-                        metrics = update_actor(actor, reference, actor_opt, mb, cfg, procs)
-                        kl_stopped = bool(metrics["kl_stop"])
-                    metrics["value_loss"] = update_critic(critic, critic_opt, mb, cfg, procs)
-                    losses.append(metrics)
+            losses = update(iteration, episodes, actor, critic, reference, actor_opt, critic_opt, cfg, rng, procs)
             for env in envs:
                 env.publish_training_step(iteration + 1)
             update_s = time.monotonic() - start

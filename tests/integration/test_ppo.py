@@ -37,7 +37,8 @@ def test_iterations_checkpoints_bags_and_exact_resume(tmp_path):
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == [0, 1]
     for r in rows:
         assert r["turns"] > 0 and r["rollout_s"] > 0 and r["value_loss"] == r["value_loss"]   # not NaN
-        assert abs(r["approx_kl"]) < 1.0
+    assert rows[0]["actor_steps"] == 0 and rows[1]["actor_steps"] > 0     # the warm-up rollout trains the critic only
+    assert abs(rows[1]["approx_kl"]) < 1.0
     checkpoint = tmp_path / "whole" / "checkpoint"
     assert (checkpoint / "actor" / "model.safetensors").exists() and (checkpoint / "critic" / "value_head.safetensors").exists()
     config = json.loads((tmp_path / "whole" / "ppo_config.json").read_text())

@@ -79,11 +79,16 @@ def test_entropy_and_kl_by_hand():
 
 
 @pytest.fixture(scope="module")
-def policy(tmp_path_factory):
-    from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+def folder(tmp_path_factory):
     from agent_node.tiny_model import init_tiny_model
 
-    folder = init_tiny_model(tmp_path_factory.mktemp("ppo") / "xs", size="xs", image_size=56, seed=0)
+    return init_tiny_model(tmp_path_factory.mktemp("ppo") / "xs", size="xs", image_size=56, seed=0)
+
+
+@pytest.fixture(scope="module")
+def policy(folder):
+    from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+
     return HFPolicy(HFPolicyConfig(model=str(folder), device="cpu"))
 
 
@@ -173,3 +178,35 @@ def test_whitened_advantages_have_mean_0_and_std_1_over_tokens_and_leave_the_val
     assert flat.std(correction=0).item() == pytest.approx(1.0, abs=1e-5)
     assert out[2].advantages[0] > 0 > out[0].advantages[0]       # the order of the turns is kept
     assert [e.returns.item() for e in out] == [a + 1.0 for _, a in turns]
+
+
+@pytest.mark.parametrize("iteration, warmup, actor_moves", [(0, 2, False), (1, 2, True), (0, 0, True)])
+def test_the_warm_up_rollout_trains_only_the_critic(folder, iteration, warmup, actor_moves):
+    """In the first iteration the critic fits the rollout and the actor keeps the EPL weights; from the
+    next rollout on both move. Without a warm-up the actor moves from the first rollout."""
+    from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+    from agent_node.tiny_model import sample_dialogue
+    from trainer.critic import Critic
+    from trainer.data_parallel import Processes
+    from trainer.ppo import PPOConfig, update
+    from trainer.rollout import EpisodeRecord, TurnRecord
+
+    actor, critic = HFPolicy(HFPolicyConfig(model=str(folder), device="cpu")), Critic(folder)
+    turns = []
+    for k, reward in enumerate((0.0, 1.0, 5.0)):
+        system, user, _ = sample_dialogue(random.Random(k), "low")
+        prompt = Prompt(system, user, np.random.default_rng(k).integers(0, 256, (56, 56, 3), dtype=np.uint8))
+        g = actor.generate(prompt, SamplingOptions(max_new_tokens=6, temperature=1.0, seed=k))
+        turns.append(TurnRecord(prompt, g.token_ids, g.logprobs, g.text, True, reward=reward))
+    episode = EpisodeRecord("/ppo0", "e0", "base", 0, "train", 0, success=True, turns=turns)
+    cfg = PPOConfig(critic_warmup=warmup, minibatch_turns=2, temperature=1.0)
+    actor_params = [p for p in actor.model.parameters() if p.requires_grad]
+    critic_params = [p for p in critic.parameters() if p.requires_grad]
+    before = [p.detach().clone() for p in actor_params + critic_params]
+    losses = update(iteration, [episode], actor, critic, None, torch.optim.AdamW(actor_params, lr=1e-3),
+                    torch.optim.AdamW(critic_params, lr=1e-3), cfg, random.Random(0), Processes(0, 1, "cpu", False))
+    moved = [not torch.equal(a, b) for a, b in zip(before, actor_params + critic_params)]
+    assert any(moved[len(actor_params):]), "the critic did not train"
+    assert any(moved[:len(actor_params)]) == actor_moves
+    assert len(losses) == (2 * warmup if iteration == 0 and warmup else 2)     # 3 turns: mini-batches of 2 and 1
+    assert all(("policy_loss" in m) == actor_moves for m in losses)
