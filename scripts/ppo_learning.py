@@ -73,6 +73,7 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
                                   "episodes_per_iteration": args.ppo_episodes, "train_episodes": args.demos,
                                   "temperature": args.temperature, "actor_lr": args.actor_lr, "reward": args.reward,
                                   "target_kl": args.target_kl, "norm_adv": args.norm_adv,
+                                  "minibatch_turns": args.minibatch_turns, "update_epochs": args.update_epochs,
                                   "image_size": args.image_size, "max_new_tokens": max_new_tokens, "seed": seed,
                                   "save_interval": 0, "record": False, "progress": False}))
     ppo_s = time.monotonic() - start
@@ -122,6 +123,8 @@ def main() -> None:
     p.add_argument("--target-kl", type=float, default=0.0, help="PPO: stop an iteration's actor steps once a "
                    "mini-batch's approximate KL to the rollout policy passes this (0 = off)")
     p.add_argument("--norm-adv", action="store_true", help="PPO: whiten the advantages of each iteration")
+    p.add_argument("--minibatch-turns", type=int, default=16, help="PPO: turns per mini-batch step (paper: 16)")
+    p.add_argument("--update-epochs", type=int, default=1, help="PPO: passes over each rollout (paper: 1)")
     p.add_argument("--reward", default="all", choices=sorted(REWARDS), help="PPO reward components (outcome = "
                    "success only)")
     p.add_argument("--size", default="xs", help="tiny model size")
