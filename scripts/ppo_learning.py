@@ -83,7 +83,8 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
             "ppo": {"iterations": len(rows), "seconds": ppo_s, "episodes": sum(r["episodes"] for r in rows),
                     "success_by_iteration": [r["success"] for r in rows],
                     "actor_steps_by_iteration": [r["actor_steps"] for r in rows],
-                    "approx_kl_by_iteration": [r["approx_kl"] for r in rows]},
+                    "approx_kl_by_iteration": [r["approx_kl"] for r in rows],
+                    "explained_variance_by_iteration": [r["explained_variance"] for r in rows]},
             "epl_only": epl_only, "epl_rl": with_rl}
 
 

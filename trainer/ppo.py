@@ -180,6 +180,19 @@ def whiten_advantages(batch: Sequence[Experience], procs: Processes) -> list[Exp
     return [dataclasses.replace(e, advantages=(e.advantages - mean) / (std + 1e-8)) for e in batch]
 
 
+def explained_variance(batch: Sequence[Experience], procs: Processes) -> float:
+    """1 - Var(R - V) / Var(R) over the value targets of the iteration (turns, or tokens for the token-level
+    estimators), all processes: 1 is a critic that predicts every return, 0 or less one that predicts
+    none, and then the advantages are the returns less a constant, which grade the layout as much as the
+    action."""
+    returns = torch.cat([e.returns for e in batch]) if batch else torch.zeros(0)
+    residual = returns - (torch.cat([e.old_values for e in batch]) if batch else torch.zeros(0))
+    n, r, r2, d, d2 = procs.all_sum(float(returns.numel()), returns.sum().item(), (returns ** 2).sum().item(),
+                                   residual.sum().item(), (residual ** 2).sum().item())
+    var_returns = r2 / n - (r / n) ** 2
+    return 1.0 - (d2 / n - (d / n) ** 2) / var_returns if var_returns > 0 else math.nan
+
+
 def critic_values(critic: Critic, exp: Experience, gae: str) -> torch.Tensor:
     return critic.value(exp.prompt)[None] if gae == TURN else critic.token_values(exp.prompt, exp.token_ids)
 
@@ -256,23 +269,26 @@ def minibatches(items: Sequence[Experience], size: int, rng: random.Random, proc
 def update(iteration: int, episodes: Sequence[EpisodeRecord], actor: HFPolicy, critic: Critic,
            reference: HFPolicy | None, actor_opt, critic_opt, cfg: PPOConfig, rng: random.Random,
            procs: Processes) -> list[dict]:
-    """The update phase of one iteration; the metrics of each mini-batch step.
+    """The update phase of one iteration; the metrics of each mini-batch step, and the explained variance
+    of the critic that scored the rollout.
 
     Critic warm-up: the initial rollout trains only the critic, and the actor first moves on the next
     rollout. Advantages scored by a critic just fitted to these very turns would be its residuals on
-    them, close to zero and mostly noise."""
-    losses: list[dict] = []
-    warmup = iteration == 0 and cfg.critic_warmup > 0
-    for _ in range(cfg.critic_warmup if warmup else 0):
-        batch = experiences(episodes, critic, cfg)
-        losses += [{"value_loss": update_critic(critic, critic_opt, mb, cfg, procs)}
-                   for mb in minibatches(batch, cfg.minibatch_turns, rng, procs)]
+    them, close to zero and mostly noise. For the same reason the advantages, values and targets are
+    computed once per rollout, before any step, and every epoch reuses them (as CleanRL does)."""
+    batch = experiences(episodes, critic, cfg)
+    losses: list[dict] = [{"explained_variance": explained_variance(batch, procs)}]
+    if iteration == 0 and cfg.critic_warmup > 0:
+        for k in range(cfg.critic_warmup):
+            batch = batch if k == 0 else experiences(episodes, critic, cfg)   # targets from the fitted critic
+            losses += [{"value_loss": update_critic(critic, critic_opt, mb, cfg, procs)}
+                       for mb in minibatches(batch, cfg.minibatch_turns, rng, procs)]
+        return losses
+    if cfg.norm_adv:
+        batch = whiten_advantages(batch, procs)
     actor.model.train()
     kl_stopped = False
-    for _ in range(0 if warmup else cfg.update_epochs):
-        batch = experiences(episodes, critic, cfg)
-        if cfg.norm_adv:
-            batch = whiten_advantages(batch, procs)
+    for _ in range(cfg.update_epochs):
         for mb in minibatches(batch, cfg.minibatch_turns, rng, procs):
             metrics = {}
             if not kl_stopped:
@@ -297,7 +313,7 @@ def iteration_metrics(iteration: int, episodes: Sequence[EpisodeRecord], losses:
            "parse_ok": mean([t.parse_ok for t in turns]),
            "turns_per_s": len(turns) / rollout_s if rollout_s > 0 else math.nan,
            "rollout_s": round(rollout_s, 3), "update_s": round(update_s, 3)}
-    for key in ("policy_loss", "value_loss", "entropy", "clip_fraction", "approx_kl"):
+    for key in ("policy_loss", "value_loss", "entropy", "clip_fraction", "approx_kl", "explained_variance"):
         row[key] = mean([m[key] for m in losses if key in m])
     row["actor_steps"] = sum(1 for m in losses if m.get("kl_stop") == 0.0)
     return row

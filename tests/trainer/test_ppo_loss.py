@@ -180,33 +180,73 @@ def test_whitened_advantages_have_mean_0_and_std_1_over_tokens_and_leave_the_val
     assert [e.returns.item() for e in out] == [a + 1.0 for _, a in turns]
 
 
-@pytest.mark.parametrize("iteration, warmup, actor_moves", [(0, 2, False), (1, 2, True), (0, 0, True)])
-def test_the_warm_up_rollout_trains_only_the_critic(folder, iteration, warmup, actor_moves):
-    """In the first iteration the critic fits the rollout and the actor keeps the EPL weights; from the
-    next rollout on both move. Without a warm-up the actor moves from the first rollout."""
-    from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+@pytest.fixture(scope="module")
+def episode(policy):
+    """A three-turn episode the tiny policy played, with rewards 0, 1 and 5."""
     from agent_node.tiny_model import sample_dialogue
-    from trainer.critic import Critic
-    from trainer.data_parallel import Processes
-    from trainer.ppo import PPOConfig, update
     from trainer.rollout import EpisodeRecord, TurnRecord
 
-    actor, critic = HFPolicy(HFPolicyConfig(model=str(folder), device="cpu")), Critic(folder)
     turns = []
     for k, reward in enumerate((0.0, 1.0, 5.0)):
         system, user, _ = sample_dialogue(random.Random(k), "low")
         prompt = Prompt(system, user, np.random.default_rng(k).integers(0, 256, (56, 56, 3), dtype=np.uint8))
-        g = actor.generate(prompt, SamplingOptions(max_new_tokens=6, temperature=1.0, seed=k))
+        g = policy.generate(prompt, SamplingOptions(max_new_tokens=6, temperature=1.0, seed=k))
         turns.append(TurnRecord(prompt, g.token_ids, g.logprobs, g.text, True, reward=reward))
-    episode = EpisodeRecord("/ppo0", "e0", "base", 0, "train", 0, success=True, turns=turns)
-    cfg = PPOConfig(critic_warmup=warmup, minibatch_turns=2, temperature=1.0)
+    return EpisodeRecord("/ppo0", "e0", "base", 0, "train", 0, success=True, turns=turns)
+
+
+def run_update(folder, episode, iteration, **cfg):
+    """trainer.ppo.update on a fresh actor and critic from ``folder``: (losses, actor moved, critic moved)."""
+    from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+    from trainer.critic import Critic
+    from trainer.data_parallel import Processes
+    from trainer.ppo import PPOConfig, update
+
+    actor, critic = HFPolicy(HFPolicyConfig(model=str(folder), device="cpu")), Critic(folder)
     actor_params = [p for p in actor.model.parameters() if p.requires_grad]
     critic_params = [p for p in critic.parameters() if p.requires_grad]
     before = [p.detach().clone() for p in actor_params + critic_params]
     losses = update(iteration, [episode], actor, critic, None, torch.optim.AdamW(actor_params, lr=1e-3),
-                    torch.optim.AdamW(critic_params, lr=1e-3), cfg, random.Random(0), Processes(0, 1, "cpu", False))
+                    torch.optim.AdamW(critic_params, lr=1e-3), PPOConfig(minibatch_turns=2, temperature=1.0, **cfg),
+                    random.Random(0), Processes(0, 1, "cpu", False))
     moved = [not torch.equal(a, b) for a, b in zip(before, actor_params + critic_params)]
-    assert any(moved[len(actor_params):]), "the critic did not train"
-    assert any(moved[:len(actor_params)]) == actor_moves
-    assert len(losses) == (2 * warmup if iteration == 0 and warmup else 2)     # 3 turns: mini-batches of 2 and 1
-    assert all(("policy_loss" in m) == actor_moves for m in losses)
+    return losses, any(moved[:len(actor_params)]), any(moved[len(actor_params):])
+
+
+@pytest.mark.parametrize("iteration, warmup, actor_moves", [(0, 2, False), (1, 2, True), (0, 0, True)])
+def test_the_warm_up_rollout_trains_only_the_critic(folder, episode, iteration, warmup, actor_moves):
+    """In the first iteration the critic fits the rollout and the actor keeps the EPL weights; from the
+    next rollout on both move. Without a warm-up the actor moves from the first rollout."""
+    losses, actor_moved, critic_moved = run_update(folder, episode, iteration, critic_warmup=warmup)
+    assert critic_moved, "the critic did not train"
+    assert actor_moved == actor_moves
+    steps = losses[1:]
+    assert len(steps) == (2 * warmup if iteration == 0 and warmup else 2)     # 3 turns: mini-batches of 2 and 1
+    assert all(("policy_loss" in m) == actor_moves for m in steps)
+    assert losses[0]["explained_variance"] == pytest.approx(0.0, abs=1e-6)   # the head starts at zero
+
+
+def test_every_epoch_reuses_the_advantages_scored_before_the_first_step(folder, episode, monkeypatch):
+    import trainer.ppo
+
+    scored = []
+    real = trainer.ppo.experiences
+    monkeypatch.setattr(trainer.ppo, "experiences", lambda *a: scored.append(1) or real(*a))
+    losses, actor_moved, _ = run_update(folder, episode, 1, update_epochs=3)
+    assert actor_moved and len(losses) == 1 + 3 * 2 and len(scored) == 1
+
+
+def test_explained_variance_by_hand():
+    from trainer.data_parallel import Processes
+    from trainer.ppo import Experience, explained_variance
+
+    def batch(values, returns):
+        return [Experience(None, [0], torch.zeros(1), torch.tensor([r - v]), torch.tensor([v]), torch.tensor([r]))
+                for v, r in zip(values, returns)]
+
+    procs = Processes(0, 1, "cpu", False)
+    returns = [1.0, 2.0, 3.0, 6.0]                        # variance 3.5
+    assert explained_variance(batch(returns, returns), procs) == pytest.approx(1.0)
+    assert explained_variance(batch([0.0] * 4, returns), procs) == pytest.approx(0.0)   # a constant explains none
+    # residuals 0.5, -0.5, 0.5, -0.5: variance 0.25, so 1 - 0.25 / 3.5
+    assert explained_variance(batch([0.5, 2.5, 2.5, 6.5], returns), procs) == pytest.approx(1 - 0.25 / 3.5)
