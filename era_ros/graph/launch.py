@@ -3,7 +3,8 @@
 A graph file lists nodes; each runs in its own process (as `ros2 run` would), with its namespace,
 parameters and extra arguments turned into `--ros-args`. The launcher prefixes every log line with the
 node's name, and stops everything (SIGINT, then SIGTERM, then SIGKILL) on Ctrl-C, on SIGTERM, when a node
-fails (the exit code is non-zero and names the node), or when a node marked `required` exits.
+fails (the exit code is non-zero and names the node), when a node marked `required` exits, or, with
+`--exit-with-parent`, when the process that started the launcher is gone.
 
     nodes:
       - name: sim                 # label for logs; also passed as __node unless `node_name: false`
@@ -95,8 +96,9 @@ def command_for(spec: NodeSpec) -> list[str]:
 class Graph:
     """The running children; `wait()` returns the launcher's exit code."""
 
-    def __init__(self, specs: list[NodeSpec], out=None, stop_timeout: float = 10.0):
+    def __init__(self, specs: list[NodeSpec], out=None, stop_timeout: float = 10.0, parent: int | None = None):
         self.specs = specs
+        self.parent = parent     # stop the graph once this process is no longer our parent
         self.out = out or sys.stdout
         self.stop_timeout = stop_timeout
         self.procs: dict[str, subprocess.Popen] = {}
@@ -155,14 +157,18 @@ class Graph:
                 self.stop()
             elif len(finished) == len(self.procs):
                 break
+            elif self.parent is not None and os.getppid() != self.parent:
+                self.log("launch", f"the process that started this graph (pid {self.parent}) has exited; "
+                                   "stopping the graph")
+                self.stop()
             time.sleep(0.05)
         for proc in self.procs.values():
             proc.wait()
         return code
 
 
-def launch(path: str | Path, out=None) -> int:
-    graph = Graph(load_graph(path), out=out)
+def launch(path: str | Path, out=None, exit_with_parent: bool = False) -> int:
+    graph = Graph(load_graph(path), out=out, parent=os.getppid() if exit_with_parent else None)
 
     def on_signal(signum, _frame):
         graph.log("launch", f"received {signal.Signals(signum).name}; stopping all nodes")
@@ -179,12 +185,15 @@ def launch(path: str | Path, out=None) -> int:
 def register(subparsers) -> None:
     p = subparsers.add_parser("launch", help="start a node graph from a YAML file (see era_ros/graph/launch.py)")
     p.add_argument("graph", help="graph file with a `nodes:` list")
-    p.set_defaults(func=lambda args: _run(args.graph))
+    p.add_argument("--exit-with-parent", action="store_true",
+                   help="stop the graph when the process that started this launcher exits, even by SIGKILL "
+                        "(the trainer and the evaluator set it, so their graphs never outlive them)")
+    p.set_defaults(func=lambda args: _run(args.graph, args.exit_with_parent))
 
 
-def _run(path: str) -> int:
+def _run(path: str, exit_with_parent: bool = False) -> int:
     try:
-        return launch(path)
+        return launch(path, exit_with_parent=exit_with_parent)
     except LaunchError as exc:
         print(f"era launch: error: {exc}", file=sys.stderr)
         return 2

@@ -60,9 +60,11 @@ def running_graphs(nodes: list[dict], namespaces: list[str], workdir: str | Path
         graph = workdir / f"graph{namespace.replace('/', '_')}.yaml"
         graph.write_text(yaml.safe_dump({"nodes": [{"namespace": namespace, **n} for n in nodes]}))
         log = graph.with_suffix(".log")
+        # --exit-with-parent: a caller killed without its clean-up (SIGKILL, Python's default SIGTERM) must
+        # not leave the graph running, answering the next graphs of the same namespaces.
+        command = [sys.executable, "-u", "-m", "era_ros.cli", "launch", "--exit-with-parent", str(graph)]
         with open(log, "w") as out:
-            launched.append((graph, log, subprocess.Popen([sys.executable, "-u", "-m", "era_ros.cli", "launch", str(graph)],
-                                                         stdout=out, stderr=subprocess.STDOUT,
+            launched.append((graph, log, subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT,
                                                          env={**os.environ, **(env or {})})))
     try:
         with episode_clients(namespaces) as clients:

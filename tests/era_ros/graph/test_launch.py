@@ -1,4 +1,5 @@
 """`era launch`: a graph of real node processes, log prefixes, and stopping everything together."""
+import os
 import re
 import signal
 import subprocess
@@ -82,3 +83,40 @@ def test_bad_graph_file_is_a_clear_error(tmp_path):
     out = subprocess.run([sys.executable, "-m", "era_ros.cli", "launch", str(graph)], cwd=ROOT,
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "unknown executable 'no-such-node'" in out.stderr
+
+
+def test_the_graph_stops_when_the_process_that_started_it_is_killed(tmp_path):
+    """A parent that dies without its clean-up (SIGKILL here) takes its graph with it under --exit-with-parent;
+    without the flag the graph keeps running, as a graph started by hand and left in the background should."""
+    graph = write_graph(tmp_path, f"""
+  - {{name: a, executable: "{FIXTURE}"}}
+""")
+    logs = {}
+    for flag in ("--exit-with-parent", ""):
+        log = tmp_path / f"launch{flag}.log"
+        starter = (f"import subprocess, sys, time; subprocess.Popen([sys.executable, '-u', '-m', 'era_ros.cli', "
+                   f"'launch', *{[flag] if flag else []!r}, {str(graph)!r}], stdout=open({str(log)!r}, 'w'), "
+                   "stderr=subprocess.STDOUT); time.sleep(600)")
+        parent = subprocess.Popen([sys.executable, "-c", starter], cwd=ROOT)
+        deadline = time.monotonic() + 60
+        while "parameters:" not in (log.read_text() if log.exists() else "") and time.monotonic() < deadline:
+            time.sleep(0.1)
+        pids = child_pids(log.read_text())
+        assert set(pids) == {"a"}, log.read_text()
+        parent.kill()
+        parent.wait()
+        deadline = time.monotonic() + (30 if flag else 5)    # the stop takes about a second; 30 is for a busy machine
+        while alive(pids["a"]) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        logs[flag] = (alive(pids["a"]), log.read_text())
+        if alive(pids["a"]):
+            launcher = [int(p) for p in subprocess.run(["pgrep", "-f", f"launch {graph}"], capture_output=True,
+                                                        text=True).stdout.split()]
+            for pid in launcher:
+                os.kill(pid, signal.SIGINT)      # the orphan the flagless case leaves on purpose
+            deadline = time.monotonic() + 30
+            while alive(pids["a"]) and time.monotonic() < deadline:
+                time.sleep(0.1)
+    assert logs["--exit-with-parent"][0] is False, logs["--exit-with-parent"][1]
+    assert "has exited; stopping the graph" in logs["--exit-with-parent"][1]
+    assert logs[""][0] is True, logs[""][1]
