@@ -103,7 +103,7 @@ def table(cells: list[dict]) -> str:
 
 
 def main() -> None:
-    from trainer.ppo import PRESETS, REWARDS
+    from trainer.ppo import PRESETS, REWARDS, PPOConfig
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, help="results folder (finished cells are kept and not rerun)")
@@ -124,8 +124,10 @@ def main() -> None:
     p.add_argument("--target-kl", type=float, default=0.0, help="PPO: stop an iteration's actor steps once a "
                    "mini-batch's approximate KL to the rollout policy passes this (0 = off)")
     p.add_argument("--norm-adv", action="store_true", help="PPO: whiten the advantages of each iteration")
-    p.add_argument("--minibatch-turns", type=int, default=16, help="PPO: turns per mini-batch step (paper: 16)")
-    p.add_argument("--update-epochs", type=int, default=1, help="PPO: passes over each rollout (paper: 1)")
+    p.add_argument("--minibatch-turns", type=int, default=PPOConfig.minibatch_turns,
+                   help="PPO: turns per mini-batch step (the paper's by default)")
+    p.add_argument("--update-epochs", type=int, default=PPOConfig.update_epochs,
+                   help="PPO: passes over each rollout (the paper's by default)")
     p.add_argument("--reward", default="all", choices=sorted(REWARDS), help="PPO reward components (outcome = "
                    "success only)")
     p.add_argument("--size", default="xs", help="tiny model size")
