@@ -15,7 +15,6 @@ from dataclasses import dataclass, field, replace
 
 from era_msgs.msg import ObjectArray
 from geometry_msgs.msg import PoseArray, PoseStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
@@ -26,6 +25,7 @@ from arm_bridge.driver import Sensors
 from arm_bridge.workspace import Goal
 from era_ros.contract.action_space import Skill
 from era_ros.contract.messages import ObjectState
+from era_ros.graph.spin_thread import SpinThread
 
 REACHED, DONE, FAILED = "reached", "done", "failed"
 
@@ -76,31 +76,10 @@ class RosRobotPort:
         self.node.create_subscription(String, config.status_topic, self.on_verdict, 10)
         self.node.create_subscription(String, config.skill_result_topic, self.on_verdict, 10)
         self.node.create_subscription(Bool, config.success_topic, self.on_success, 10)
-        self.executor = SingleThreadedExecutor(context=node.context)
-        self.executor.add_node(self.node)
-        self.closing = threading.Event()
-        self.thread = threading.Thread(target=self._spin, name="robot_port", daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        try:
-            while not self.closing.is_set() and self.node.context.ok():
-                self.executor.spin_once(timeout_sec=0.1)
-        except ExternalShutdownException:
-            pass
-        except Exception:
-            # SIGINT shuts the context down under a spin_once in progress, and what rclpy raises then
-            # varies; only an error while the node is still meant to run is one to report.
-            if self.node.context.ok() and not self.closing.is_set():
-                raise
+        self.spinner = SpinThread(self.node, name="robot_port")
 
     def close(self) -> None:
-        """Stop the spin thread before the executor goes: shutting an executor down under a running
-        spin_once races with it."""
-        self.closing.set()
-        self.thread.join(timeout=5)
-        self.executor.shutdown()
-        self.node.destroy_node()
+        self.spinner.close()
 
     # --- in ------------------------------------------------------------------------------------------
     def on_image(self, msg: Image) -> None:

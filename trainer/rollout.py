@@ -15,7 +15,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import queue
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -25,7 +24,6 @@ from era_msgs.msg import Reward as RewardMsg
 from era_msgs.msg import TaskInfo as TaskInfoMsg
 import rclpy
 import torch
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import UInt32
 
@@ -38,6 +36,7 @@ from era_ros.contract.messages import AgentAction, Observation, TaskInfo
 from era_ros.graph.action_resend import RESEND_S, ActionResender
 from era_ros.graph.episode_client import EpisodeClient, EpisodeError
 from era_ros.graph.runner import GraphError, init_rclpy, running_graph
+from era_ros.graph.spin_thread import SpinThread
 
 
 @dataclass
@@ -274,10 +273,7 @@ def environments(nodes: list[dict], namespaces: Sequence[str], context: ContextC
     trainer as its actor. Yields the RolloutEnvs; stops every graph on exit."""
     own_rclpy = init_rclpy()
     node = rclpy.create_node(node_name)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    spinner = SpinThread(node, name=node_name)
     envs = [RolloutEnv(node, ns, context) for ns in namespaces]
     graphs: dict[str, contextlib.ExitStack] = {}
 
@@ -309,8 +305,7 @@ def environments(nodes: list[dict], namespaces: Sequence[str], context: ContextC
                 stack.close()
             except GraphError as exc:
                 errors.append(exc)
-        executor.shutdown()
-        node.destroy_node()
+        spinner.close()
         if own_rclpy:
             rclpy.try_shutdown()
     if errors:   # reached only when the body ended normally; otherwise its own exception goes on

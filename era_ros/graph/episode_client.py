@@ -18,10 +18,10 @@ from era_msgs.msg import Observation as ObservationMsg
 from era_msgs.msg import Reward as RewardMsg
 from era_msgs.msg import SimState as SimStateMsg
 from era_msgs.srv import Reset
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from era_ros.contract import topics
+from era_ros.graph.spin_thread import SpinThread
 
 
 class EpisodeError(RuntimeError):
@@ -108,10 +108,7 @@ class EpisodeClient:
                                       topics.READER_QOS[topics.SIM_STATE])
         self.node.create_subscription(DiagnosticArray, _join(namespace, topics.DIAGNOSTICS),
                                       self._on_diagnostics, topics.READER_QOS[topics.DIAGNOSTICS])
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
+        self.spinner = SpinThread(self.node, name="episode_client")
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         """Keep the agent's per-turn statuses as (episode_id, step, values) with the ids up front."""
@@ -119,12 +116,6 @@ class EpisodeClient:
             values = {kv.key: kv.value for kv in status.values}
             if "episode_id" in values:
                 self.diagnostics.put(TurnStats(values["episode_id"], int(values.get("step", -1)), values))
-
-    def _spin(self) -> None:
-        try:
-            self.executor.spin()
-        except Exception:  # shutdown while spinning
-            pass
 
     def wait_for_graph(self, timeout: float = 60.0, need_reward: bool = True, need_actor: bool = True) -> None:
         """Block until the driver's reset service and, if asked, an actor (agent, expert or trainer: whoever
@@ -234,8 +225,7 @@ class EpisodeClient:
                 return msg
 
     def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
+        self.spinner.close()
 
 
 @dataclass

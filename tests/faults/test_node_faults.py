@@ -15,11 +15,11 @@ from pathlib import Path
 import pytest
 import rclpy
 from era_msgs.msg import AgentAction, Observation, Reward, TaskInfo
-from rclpy.executors import SingleThreadedExecutor
 
 from era_ros.contract import topics
 from era_ros.graph.episode_client import EpisodeError
 from era_ros.graph.runner import GraphError
+from era_ros.graph.spin_thread import SpinThread
 from tests.integration.graph import running_graph
 
 BIN = Path(sys.executable).parent
@@ -61,16 +61,7 @@ class Probe:
     def __init__(self, ns: str):
         self.node = rclpy.create_node("fault_probe", namespace=ns)
         self.got: dict[str, list] = {}
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self):
-        try:
-            self.executor.spin()
-        except Exception:  # shutdown while spinning
-            pass
+        self.spinner = SpinThread(self.node, name="fault_probe")
 
     def listen(self, msg_type, topic: str) -> list:
         self.got[topic] = []
@@ -93,8 +84,7 @@ class Probe:
         self.observations.publish(frame)
 
     def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
+        self.spinner.close()
 
 
 @pytest.fixture(autouse=True)

@@ -3,15 +3,14 @@ the reward node run as separate processes over DDS, and the lead's Recorder node
 namespace to an MCAP bag from this process, as `era record` would."""
 from __future__ import annotations
 
-import threading
 import time
 
 import pytest
-from rclpy.executors import SingleThreadedExecutor
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from era_ros.graph.runner import running_graph
 from era_ros.bags.recorder import Recorder
+from era_ros.graph.spin_thread import SpinThread
 
 EPISODES = {"low": [("base", 0), ("base", 1)], "high": [("base", 0), ("base", 1)]}
 
@@ -25,10 +24,7 @@ def record_expert_episodes(workdir, level: str, episodes) -> object:
         writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
         writer.open()
         recorder = Recorder(writer, namespace, None)
-        executor = SingleThreadedExecutor()
-        executor.add_node(recorder)
-        spinner = threading.Thread(target=executor.spin, daemon=True)
-        spinner.start()
+        spinner = SpinThread(recorder, name="recorder")
         try:
             deadline = time.monotonic() + 20
             while recorder.count_publishers(f"{namespace}/observation") == 0 and time.monotonic() < deadline:
@@ -39,10 +35,8 @@ def record_expert_episodes(workdir, level: str, episodes) -> object:
                 assert result.success, result
             time.sleep(0.5)          # the last reward and sim state reach the recorder
         finally:
-            executor.shutdown()
-            spinner.join(5)
+            spinner.close()
             writer.close()
-            recorder.destroy_node()
     return bag
 
 
