@@ -74,7 +74,8 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
                                   "temperature": args.temperature, "actor_lr": args.actor_lr, "reward": args.reward,
                                   "target_kl": args.target_kl, "norm_adv": args.norm_adv,
                                   "minibatch_turns": args.minibatch_turns, "update_epochs": args.update_epochs,
-                                  "value_clip": args.value_clip, "image_size": args.image_size,
+                                  "value_clip": args.value_clip, "critic_warmup": args.critic_warmup,
+                                  "image_size": args.image_size,
                                   "max_new_tokens": max_new_tokens, "seed": seed,
                                   "save_interval": 0, "record": False, "progress": False}))
     ppo_s = time.monotonic() - start
@@ -131,6 +132,8 @@ def main() -> None:
                    help="PPO: passes over each rollout (the paper's by default)")
     p.add_argument("--value-clip", type=float, default=PPOConfig.value_clip,
                    help="PPO: value-loss clip range around the rollout's values, 0 = off (the paper's by default)")
+    p.add_argument("--critic-warmup", type=int, default=PPOConfig.critic_warmup,
+                   help="PPO: critic-only passes over the first rollout (the paper's by default)")
     p.add_argument("--reward", default="all", choices=sorted(REWARDS), help="PPO reward components (outcome = "
                    "success only)")
     p.add_argument("--size", default="xs", help="tiny model size")
