@@ -90,8 +90,15 @@ def replay(args) -> int:
                         pending = None
                     if obs.episode_id in task_infos:
                         info_conn, info_raw = task_infos.pop(obs.episode_id)
-                        publishers[info_conn.id].publish(bytes(info_raw))
+                        info_pub = publishers[info_conn.id]
+                        info_pub.publish(bytes(info_raw))
                         sent += 1
+                        # Two topics are two DDS writers: publishing in order does not make them arrive in
+                        # order, and a reader matched late gets the task info after the observation.
+                        if not info_pub.wait_for_all_acked(Duration(seconds=args.ack_timeout)):
+                            print(f"era replay: warning: the task info of {obs.episode_id} was not acknowledged "
+                                  f"within {args.ack_timeout:.0f} s; sending its first observation anyway",
+                                  file=sys.stderr)
                 if args.mode == "timed":
                     start_bag = stamp if start_bag is None else start_bag
                     delay = start_wall + (stamp - start_bag) / 1e9 / args.rate - time.monotonic()
@@ -134,5 +141,6 @@ def register(subparsers) -> None:
     r.add_argument("--wait", type=float, default=10.0, help="seconds to wait for subscribers before starting")
     r.add_argument("--subscribers", type=int, default=1, help="subscribers each topic should have before starting")
     r.add_argument("--ack-timeout", type=float, default=10.0,
-                   help="fast mode: seconds to wait for acknowledgements; lockstep: for each action")
+                   help="fast mode: seconds to wait for acknowledgements; lockstep: for each action and "
+                        "for the acknowledgement of each task info")
     r.add_argument("--linger", type=float, default=1.0, help="seconds to stay up after the last message")
