@@ -319,6 +319,24 @@ def iteration_metrics(iteration: int, episodes: Sequence[EpisodeRecord], losses:
     return row
 
 
+def episode_line(iteration: int, ep: EpisodeRecord) -> dict:
+    """One rollout episode as a line of OUT/episodes.jsonl: which layout it played and what it earned, so
+    the return's spread can be split between layouts and within one (an iteration row averages it away)."""
+    return {"iteration": iteration, "episode_id": ep.episode_id, "namespace": ep.namespace, "subset": ep.subset,
+            "index": ep.index, "success": ep.success, "truncated": ep.truncated, "turns": len(ep.turns),
+            "return": sum(t.reward for t in ep.turns),
+            "reward_terms": [sum(t.reward_terms[i] for t in ep.turns) for i in range(3)],
+            "parsed_turns": sum(t.parse_ok for t in ep.turns)}
+
+
+def append_episodes(path: Path, iteration: int, episodes: Sequence[EpisodeRecord]) -> None:
+    """Lines of iterations before ``iteration`` are kept, later ones dropped: a resumed run replays them."""
+    kept = [line for line in (path.read_text().splitlines() if path.exists() else [])
+            if json.loads(line)["iteration"] < iteration]
+    lines = kept + [json.dumps(episode_line(iteration, ep)) for ep in episodes]
+    path.write_text("".join(f"{line}\n" for line in lines))
+
+
 def write_metrics(path: Path, rows: Sequence[dict]) -> None:
     with path.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -436,10 +454,12 @@ def train(cfg: PPOConfig) -> list[dict]:
                 env.publish_training_step(iteration + 1)
             update_s = time.monotonic() - start
             everyone = procs.gather(([slim(ep) for ep in episodes], rollout_s, sum(env.retries for env in envs) - retried))
-            rows.append(iteration_metrics(iteration, [ep for eps, _, _ in everyone for ep in eps], losses,
-                                          max(r for _, r, _ in everyone), update_s, sum(n for _, _, n in everyone)))
+            played = [ep for eps, _, _ in everyone for ep in eps]
+            rows.append(iteration_metrics(iteration, played, losses, max(r for _, r, _ in everyone), update_s,
+                                          sum(n for _, _, n in everyone)))
             if procs.main:
                 write_metrics(out / "metrics.csv", rows)
+                append_episodes(out / "episodes.jsonl", iteration, played)
                 plot_curves(out / "curves.png", rows)
                 bar.write(f"[ppo] iteration {iteration + 1}/{cfg.iterations}: success {rows[-1]['success']:.2f}, "
                           f"return {rows[-1]['mean_return']:+.2f}, {rows[-1]['turns']} turns "

@@ -35,6 +35,9 @@ def test_iterations_checkpoints_bags_and_exact_resume(tmp_path):
     assert [r["iteration"] for r in rows] == [0, 1] and all(r["episodes"] == 2 for r in rows)
     with open(tmp_path / "whole" / "metrics.csv") as f:
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == [0, 1]
+    logged = [json.loads(line) for line in (tmp_path / "whole" / "episodes.jsonl").read_text().splitlines()]
+    assert [x["iteration"] for x in logged] == [0, 0, 1, 1]
+    assert sum(x["turns"] for x in logged) == sum(r["turns"] for r in rows)
     for r in rows:
         assert r["turns"] > 0 and r["rollout_s"] > 0 and r["value_loss"] == r["value_loss"]   # not NaN
     assert rows[0]["actor_steps"] == 0 and rows[1]["actor_steps"] > 0     # the warm-up rollout trains the critic only

@@ -1,6 +1,10 @@
-"""Which training episodes each PPO iteration plays: fresh blocks, or a fixed training set cycled."""
+"""Which training episodes each PPO iteration plays (fresh blocks, or a fixed training set cycled), and the
+per-episode log of what each one earned."""
+import json
+
 from trainer.data_parallel import Processes
-from trainer.ppo import PPOConfig, episode_specs
+from trainer.ppo import PPOConfig, append_episodes, episode_specs
+from trainer.rollout import EpisodeRecord, TurnRecord
 
 ONE = Processes(rank=0, world=1, device="cpu", use_cuda=False)
 
@@ -27,3 +31,22 @@ def test_processes_split_each_block_and_together_play_all_of_it():
 def test_subsets_alternate_along_the_block():
     specs = episode_specs(PPOConfig(envs=4, subsets=("base", "spatial")), 0, ONE)
     assert [(s.subset, s.index) for s in specs] == [("base", 0), ("spatial", 1), ("base", 2), ("spatial", 3)]
+
+
+def played(index: int, rewards: list[tuple[float, float, float]], success: bool) -> EpisodeRecord:
+    turns = [TurnRecord(None, [1], [0.0], "", parse_ok=i > 0, reward=sum(r), reward_terms=r)
+             for i, r in enumerate(rewards)]
+    return EpisodeRecord("/ppo0", f"low-base-train-{index}", "base", index, "train", 0, success=success, turns=turns)
+
+
+def test_each_rollout_episode_is_a_line_and_a_resumed_iteration_replaces_its_lines(tmp_path):
+    log = tmp_path / "episodes.jsonl"
+    first = [played(3, [(0.0, 1.0, -0.5), (1.0, 0.0, 0.0)], True), played(4, [(0.0, 0.0, -0.5)], False)]
+    append_episodes(log, 0, first)
+    append_episodes(log, 1, [played(5, [(0.0, 1.0, 0.0)], False)])
+    lines = [json.loads(line) for line in log.read_text().splitlines()]
+    assert [(x["iteration"], x["index"], x["success"], x["turns"], x["parsed_turns"]) for x in lines] == \
+        [(0, 3, True, 2, 1), (0, 4, False, 1, 0), (1, 5, False, 1, 0)]
+    assert lines[0]["return"] == 1.5 and lines[0]["reward_terms"] == [1.0, 1.0, -0.5]
+    append_episodes(log, 1, [played(6, [(0.0, 0.0, 0.0)], False)])   # iteration 1 again, after a resume
+    assert [json.loads(line)["index"] for line in log.read_text().splitlines()] == [3, 4, 6]
