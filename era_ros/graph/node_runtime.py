@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import os
 import signal
 import sys
@@ -126,6 +127,10 @@ def run_node(make_node: Callable[[], Node | list[Node]], args: list[str] | None,
     inside rclpy (`interruptible`), raise KeyboardInterrupt there, which cuts short a model load or a
     generation. Python drops an exception raised while a ``__del__`` runs, so the spin loop, in
     SIGNAL_POLL_S slices, also checks the note.
+
+    The process ends after this: the last step freezes the garbage collector, because the interpreter's
+    exit would otherwise walk every object torch and transformers made, which on a loaded machine takes
+    seconds after the node has already stopped (docs/decisions.md); the OS frees the memory anyway.
     """
     argv = split_args(list(sys.argv[1:] if args is None else args), prog, description)
     stopping = []
@@ -168,4 +173,5 @@ def run_node(make_node: Callable[[], Node | list[Node]], args: list[str] | None,
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        gc.freeze()
     return 0
