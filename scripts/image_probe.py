@@ -1,4 +1,4 @@
-"""Does a model's answer depend on its camera image? Two image questions and a greedy probe.
+"""Does a model's answer depend on its camera image? Image questions from scene bags, and a greedy probe.
 
 The low-level first turn names the objects in view ("a gray star at [44, 30, 16]"), so the image has to
 reach the answer. These questions check that on their own, without the rest of an episode:
@@ -6,6 +6,9 @@ reach the answer. These questions check that on their own, without the rest of a
 - `colour BAGS... -o OUT`: for every scene of BAGS (`era collect --resets-only` bags), "What colour is the
   TYPE?" for each object whose type is unique in the scene; the answer is its colour word. The model has
   to find the object by its shape among the image tokens, a content lookup with no order to work out.
+- `windows BAGS... -o OUT [--side W]`: a window of W pixels cut around each object (its centre projected
+  into the image with the simulator's camera), "What is the object in the middle?" -> its type. The
+  object is large here, so this asks for its shape without the search.
 - `solid -o OUT [--samples N] [--seed S]`: an image of one solid colour (one of the scenes' 19, with a
   little pixel noise), "What colour is the image?". No search at all: if this is not learnt, no image
   reaches the answer.
@@ -23,23 +26,51 @@ import argparse
 from collections import Counter
 
 import numpy as np
+import pybullet
 
 from era_ros.agent_framework.visual_description import COLOR_RGB, left_to_right
+from sim_node.low_level.scene import SceneConfig
 from trainer.datasets import load_episodes
 from trainer.sample import RAW, Sample, read_samples, write_samples
 
 
-def colour_questions(bags: list[str]) -> list[Sample]:
-    out = []
+def first_scenes(bags: list[str]):
+    """(episode, step, image, objects left to right) of each episode's first observed scene."""
     for ep in load_episodes(bags):
         steps = [s for s in sorted(ep.observations) if ep.states.get(s) and ep.states[s].objects_left_to_right]
-        if not steps:
-            continue
-        objects = left_to_right(ep.states[steps[0]].objects_left_to_right)
+        if steps:
+            first = steps[0]
+            yield ep, first, ep.observations[first].image, left_to_right(ep.states[first].objects_left_to_right)
+
+
+def colour_questions(bags: list[str]) -> list[Sample]:
+    out = []
+    for ep, step, image, objects in first_scenes(bags):
         types = Counter(o.type for o in objects)
-        out += [Sample(prior=RAW, system="", user=f"What colour is the {o.type}?", image=ep.observations[steps[0]].image,
-                       response=o.color, subtype="colour", level="low", episode_id=ep.episode_id, step=steps[0])
+        out += [Sample(prior=RAW, system="", user=f"What colour is the {o.type}?", image=image, response=o.color,
+                       subtype="colour", level="low", episode_id=ep.episode_id, step=step)
                 for o in objects if types[o.type] == 1]
+    return out
+
+
+def pixel(position, side: int) -> tuple[int, int]:
+    """Where a world point lands in a square camera image of the low-level scene."""
+    c = SceneConfig()
+    view = np.asarray(pybullet.computeViewMatrix(list(c.camera_eye), list(c.camera_target), [0, 0, 1])).reshape(4, 4).T
+    proj = np.asarray(pybullet.computeProjectionMatrixFOV(c.camera_fov, 1.0, 0.05, 4.0)).reshape(4, 4).T
+    x, y, _, w = proj @ view @ np.array([*position, 1.0])
+    return int(round((x / w + 1) / 2 * side)), int(round((1 - y / w) / 2 * side))
+
+
+def object_windows(bags: list[str], side: int) -> list[Sample]:
+    out, half = [], side // 2
+    for ep, step, image, objects in first_scenes(bags):
+        padded = np.pad(image, ((half, half), (half, half), (0, 0)), mode="edge")
+        for o in objects:
+            x, y = pixel(o.position, image.shape[0])
+            out.append(Sample(prior=RAW, system="", user="What is the object in the middle?",
+                              image=np.ascontiguousarray(padded[y:y + side, x:x + side]), response=o.type,
+                              subtype="object_type", level="low", episode_id=ep.episode_id, step=step))
     return out
 
 
@@ -78,6 +109,10 @@ def main() -> None:
     c = sub.add_parser("colour", help="colour questions from scene bags")
     c.add_argument("bags", nargs="+")
     c.add_argument("-o", "--out", required=True)
+    w = sub.add_parser("windows", help="object windows from scene bags")
+    w.add_argument("bags", nargs="+")
+    w.add_argument("-o", "--out", required=True)
+    w.add_argument("--side", type=int, default=64, help="window side in image pixels")
     s = sub.add_parser("solid", help="solid-colour images")
     s.add_argument("-o", "--out", required=True)
     s.add_argument("--samples", type=int, default=4000)
@@ -89,7 +124,12 @@ def main() -> None:
     if args.command == "probe":
         probe(args.model, args.samples)
         return
-    data = colour_questions(args.bags) if args.command == "colour" else solid_colours(args.samples, args.seed)
+    if args.command == "colour":
+        data = colour_questions(args.bags)
+    elif args.command == "windows":
+        data = object_windows(args.bags, args.side)
+    else:
+        data = solid_colours(args.samples, args.seed)
     print(f"{write_samples(args.out, {RAW: data})} samples -> {args.out}")
 
 
