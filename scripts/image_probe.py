@@ -26,10 +26,9 @@ import argparse
 from collections import Counter
 
 import numpy as np
-import pybullet
 
 from era_ros.agent_framework.visual_description import COLOR_RGB, left_to_right
-from sim_node.low_level.scene import SceneConfig
+from sim_node.low_level.scene import SceneConfig, camera_matrices
 from trainer.datasets import load_episodes
 from trainer.sample import RAW, Sample, read_samples, write_samples
 
@@ -55,9 +54,7 @@ def colour_questions(bags: list[str]) -> list[Sample]:
 
 def pixel(position, side: int) -> tuple[int, int]:
     """Where a world point lands in a square camera image of the low-level scene."""
-    c = SceneConfig()
-    view = np.asarray(pybullet.computeViewMatrix(list(c.camera_eye), list(c.camera_target), [0, 0, 1])).reshape(4, 4).T
-    proj = np.asarray(pybullet.computeProjectionMatrixFOV(c.camera_fov, 1.0, 0.05, 4.0)).reshape(4, 4).T
+    view, proj = (np.asarray(m).reshape(4, 4).T for m in camera_matrices(SceneConfig()))
     x, y, _, w = proj @ view @ np.array([*position, 1.0])
     return int(round((x / w + 1) / 2 * side)), int(round((1 - y / w) / 2 * side))
 

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import pybullet
 
 from era_ros.contract.action_space import GRID_MIN, world_to_grid
 from era_ros.contract.messages import ObjectState
@@ -44,6 +45,13 @@ class SceneConfig:
     camera_target: tuple[float, float, float] = field(default=(0.15, 0.0, 0.74), metadata={"help": "look-at"})
     camera_fov: float = field(default=50.0, metadata={"help": "vertical field of view (deg)"})
 
+
+
+def camera_matrices(c: SceneConfig) -> tuple[list[float], list[float]]:
+    """The front camera's view and projection matrices, pybullet's column-major lists. A function of the
+    config alone, so a script can project world points into a recorded image the way the sim rendered it."""
+    view = pybullet.computeViewMatrix(list(c.camera_eye), list(c.camera_target), [0, 0, 1])
+    return view, pybullet.computeProjectionMatrixFOV(c.camera_fov, 1.0, 0.05, 4.0)
 
 @dataclass
 class Item:

@@ -8,7 +8,7 @@ from era_ros.contract.messages import KIND_VECTOR, LOW, AgentAction, ObjectState
 from era_ros.agent_framework.visual_description import describe, left_to_right
 from sim_node.low_level import tasks
 from sim_node.low_level.expert import Command, Expert
-from sim_node.low_level.scene import Scene, SceneConfig
+from sim_node.low_level.scene import Scene, SceneConfig, camera_matrices
 from sim_node.simulator import Simulator, Task
 
 
@@ -84,10 +84,7 @@ class LowLevelSim(Simulator):
         state.visual_description = describe(objects)
 
     def _camera(self):
-        c = self.scene_config
-        view = self.p.computeViewMatrix(list(c.camera_eye), list(c.camera_target), [0, 0, 1])
-        proj = self.p.computeProjectionMatrixFOV(c.camera_fov, 1.0, 0.05, 4.0)
-        return view, proj
+        return camera_matrices(self.scene_config)
 
     # ------------------------------------------------------------------ expert
     def _expert_plan(self) -> list[Command]:
