@@ -70,7 +70,8 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
     start = time.monotonic()
     rows = ppo_train(PPOConfig(**{**PRESETS["embedded"], "model": str(work / "epl"), "out": str(work / "ppo"),
                                   "suite": level, "envs": 2, "iterations": args.ppo_iterations,
-                                  "episodes_per_iteration": args.ppo_episodes, "train_episodes": args.demos,
+                                  "episodes_per_iteration": args.ppo_episodes,
+                                  "train_episodes": args.ppo_layouts or args.demos, "lam": args.lam,
                                   "temperature": args.temperature, "actor_lr": args.actor_lr, "reward": args.reward,
                                   "target_kl": args.target_kl, "norm_adv": args.norm_adv,
                                   "minibatch_turns": args.minibatch_turns, "update_epochs": args.update_epochs,
@@ -120,11 +121,15 @@ def main() -> None:
     p.add_argument("--ppo-iterations", type=int, default=15, help="PPO iterations (the paper's high-level count)")
     p.add_argument("--ppo-episodes", type=int, default=8, help="episodes per PPO iteration, over the 2 namespaces; "
                    "the iterations cycle through the demonstrated training episodes")
+    p.add_argument("--ppo-layouts", type=int, default=0, help="PPO trains on demonstrated episodes 0..N-1 "
+                   "(0 = all of them); fewer layouts at the same rollout batch give more samples of each")
     p.add_argument("--temperature", type=float, default=1.0, help="PPO rollout sampling temperature")
     p.add_argument("--actor-lr", type=float, default=PRESETS["embedded"]["actor_lr"],
                    help="PPO actor learning rate (the embedded preset's by default)")
     p.add_argument("--target-kl", type=float, default=0.0, help="PPO: stop an iteration's actor steps once a "
                    "mini-batch's approximate KL to the rollout policy passes this (0 = off)")
+    p.add_argument("--lam", type=float, default=PPOConfig.lam, help="PPO: GAE lambda (the paper's by default); "
+                   "lower grades a turn more by its own reward and the next value, less by the rest of its episode")
     p.add_argument("--norm-adv", action="store_true", help="PPO: whiten the advantages of each iteration")
     p.add_argument("--minibatch-turns", type=int, default=PPOConfig.minibatch_turns,
                    help="PPO: turns per mini-batch step (the paper's by default)")
