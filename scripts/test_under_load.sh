@@ -21,8 +21,9 @@ done
 green=0
 for i in $(seq "$runs"); do
   start=$(date +%s)
-  # -v names each test as it ends, so a run stopped early still says which one failed
-  .venv/bin/python -m pytest -v -p no:cacheprovider > "$logdir/run$i.log" 2>&1
+  # -v names each test as it ends, so a run stopped early still says which one failed; --durations says
+  # where a loaded run's time went
+  .venv/bin/python -m pytest -v --durations=25 -p no:cacheprovider > "$logdir/run$i.log" 2>&1
   code=$?
   wall=$(( $(date +%s) - start ))
   summary=$(tail -n 1 "$logdir/run$i.log")
