@@ -242,7 +242,11 @@ def test_a_storm_of_stale_actions_changes_nothing_in_the_episode(tmp_path):
     assert "sent 20000" in out, out
     assert (stormy.success, stormy.steps, stormy.rewards) == (calm.success, calm.steps, calm.rewards)
     log = (tmp_path / f"graph{ns.replace('/', '_')}.log").read_text()
-    ignored = sum(int(n) for n in re.findall(r"(\d+) stale actions ignored", log))
+    # The driver logs a turn's first stale action, and their count when the next turn begins if more than one
+    # came (a loaded machine may deliver just one of the flood): a lower bound on what reached it.
+    turns = len(re.findall(r"stale action for \S+ ignored", log))
+    counts = [int(n) for n in re.findall(r"(\d+) stale actions ignored", log)]
+    ignored = turns - len(counts) + sum(counts)
     assert ignored > 0, log[-2000:]
-    print(f"[fault] 20000 stale actions sent, {ignored} reached the driver and were ignored; episode unchanged "
-          f"({stormy.steps} turns)")
+    print(f"[fault] 20000 stale actions sent, at least {ignored} reached the driver and were ignored; episode "
+          f"unchanged ({stormy.steps} turns)")
