@@ -30,6 +30,7 @@ class RewardNode(Node):
         self.states: dict[tuple[str, int], object] = {}
         self.actions: dict[tuple[str, int], object] = {}
         self.done: set[str] = set()
+        self.started: set[str] = set()    # episodes whose first sim state arrived
         self.pub = self.create_publisher(topics.message_types()[topics.REWARD], topics.REWARD, topics.QOS[topics.REWARD])
         self.create_subscription(SimStateMsg, topics.SIM_STATE, self.on_state, topics.READER_QOS[topics.SIM_STATE])
         self.create_subscription(AgentActionMsg, topics.ACTION, self.on_action, topics.READER_QOS[topics.ACTION])
@@ -61,9 +62,12 @@ class RewardNode(Node):
         self.rewarded, self.last_step = set(), 0
         self.tracker.reset(initial, self.training_step)
         self.episode = initial.episode_id
-        keep = {initial.episode_id}
-        self.states = {k: v for k, v in self.states.items() if k[0] in keep}
-        self.actions = {k: v for k, v in self.actions.items() if k[0] in keep}
+        self.started.add(initial.episode_id)
+        # Only what belongs to episodes already over goes: a node that joins late gets the latched backlogs
+        # of two topics in no order between them, so a later episode's actions can come before this one's states.
+        over = self.started - {initial.episode_id}
+        self.states = {k: v for k, v in self.states.items() if k[0] not in over}
+        self.actions = {k: v for k, v in self.actions.items() if k[0] not in over}
 
     def try_reward(self, episode: str, step: int) -> None:
         """Publish the reward of `step` once its action and both surrounding states are here."""

@@ -158,16 +158,23 @@ def test_a_restarted_reward_node_attributes_every_reward_to_its_own_episode(tmp_
     reward = Node("era-reward-node", ns)
     probe = Probe(ns)
     rewards = probe.listen(Reward, topics.REWARD)
+
+    def wait_for_rewards(episode: str, count: int) -> None:
+        end = time.monotonic() + 60
+        while (got := sum(r.episode_id == episode for r in rewards)) < count and time.monotonic() < end:
+            time.sleep(0.05)
+        assert got >= count, f"{got} of {count} rewards of {episode} reached the probe:\n{''.join(reward.lines)}"
+
     try:
         with running_graph(tmp_path, [EXPERT], namespace=ns) as client:
             first = client.run_episode("base", 0)
             reward.proc.kill()
             reward.proc.wait()
             reward = Node("era-reward-node", ns)
-            time.sleep(3.0)   # it reads the latched turns of the last episode again
+            wait_for_rewards(first.episode_id, 2 * first.steps)   # it read the latched turns again and re-sent them
             again = client.run_episode("base", 0)
             other = client.run_episode("base", 1)
-            time.sleep(1.0)
+            wait_for_rewards(other.episode_id, other.steps)       # the probe is a reader of its own
     finally:
         reward.stop()
         probe.close()
