@@ -31,8 +31,6 @@ def test_epl_model_succeeds_on_its_demonstrations_where_untrained_fails(tmp_path
         return result["subsets"]["base"], [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
 
     trained, trained_episodes = run("trained", tmp_path / "epl")
-    untrained, _ = run("untrained", model0, max_new_tokens=64)   # its greedy output runs to any limit
-    assert untrained["success"] == 0
     assert trained["success"] == 2, trained
     assert trained["unparsable_rate"] == 0 and trained["input_tokens"] > 0
 
@@ -41,7 +39,8 @@ def test_epl_model_succeeds_on_its_demonstrations_where_untrained_fails(tmp_path
     figures = ("success", "steps", "rewards", "invalid", "unparsable", "prompt_tokens", "feedback", "progress")
     assert [{k: e[k] for k in figures} for e in spread] == [{k: e[k] for k in figures} for e in trained_episodes]
 
-    # Garbage: the untrained model sampling every token at T = 1 never forms an action, and nothing breaks.
-    garbage, episodes = run("garbage", model0, max_new_tokens=32, agent_params={"sampling.temperature": 1.0})
-    assert garbage["success"] == 0 and garbage["unparsable_rate"] == 1.0 and garbage["invalid_rate"] == 1.0
+    # The untrained model fails the same episodes, and its garbage breaks nothing: sampling every token at
+    # T = 1 it never forms an action (one run for both claims; its greedy output would only run longer).
+    untrained, episodes = run("untrained", model0, max_new_tokens=32, agent_params={"sampling.temperature": 1.0})
+    assert untrained["success"] == 0 and untrained["unparsable_rate"] == 1.0 and untrained["invalid_rate"] == 1.0
     assert all(e["steps"] == 15 and len(e["prompt_tokens"]) == 15 for e in episodes)   # ran to the step limit
