@@ -28,6 +28,7 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 import torch  # noqa: E402
 from transformers import AutoModelForCausalLM, AutoTokenizer  # noqa: E402
 
+from trainer.epl import IGNORE_INDEX, collate  # noqa: E402
 from trainer.reading import reading_samples  # noqa: E402
 
 PROBE_SEED = 99
@@ -58,6 +59,13 @@ def encode(tok, user: str, response: str | None):
     if response is None:
         return prompt_ids
     return prompt_ids, tok(response + tok.eos_token, add_special_tokens=False)["input_ids"]
+
+
+def sample(prompt_ids: list[int], response_ids: list[int]) -> dict[str, torch.Tensor]:
+    """One training sample in the form EPL's collate pads: the loss on the response alone."""
+    ids = torch.tensor(prompt_ids + response_ids)
+    return {"input_ids": ids, "attention_mask": torch.ones_like(ids), "mm_token_type_ids": torch.zeros_like(ids),
+            "labels": torch.tensor([IGNORE_INDEX] * len(prompt_ids) + response_ids)}
 
 
 def probe(lm, tok, kinds: list[str], count: int, pad: int) -> dict[str, int]:
@@ -105,12 +113,10 @@ def main() -> None:
     lm.train()
     start = time.time()
     for step in range(args.steps):
-        batch = [encode(tok, s.user, s.response) for s in train[step * args.batch_size:(step + 1) * args.batch_size]]
-        width = max(len(a) + len(b) for a, b in batch)
-        ids = torch.tensor([a + b + [pad] * (width - len(a) - len(b)) for a, b in batch])
-        labels = torch.tensor([[-100] * len(a) + b + [-100] * (width - len(a) - len(b)) for a, b in batch])
-        mask = torch.tensor([[1] * (len(a) + len(b)) + [0] * (width - len(a) - len(b)) for a, b in batch])
-        loss = lm(input_ids=ids, attention_mask=mask, labels=labels).loss
+        batch = collate([sample(*encode(tok, s.user, s.response))
+                         for s in train[step * args.batch_size:(step + 1) * args.batch_size]], pad)
+        del batch["mm_token_type_ids"]   # all text: the VLM's image-token marks mean nothing to a plain LM
+        loss = lm(**batch).loss
         loss.backward()
         torch.nn.utils.clip_grad_norm_(lm.parameters(), 1.0)
         optimizer.step()
