@@ -224,33 +224,34 @@ def update_critic(critic: Critic, optimizer, batch: Sequence[Experience], cfg: P
 
 def update_actor(actor: HFPolicy, reference: HFPolicy | None, optimizer, batch: Sequence[Experience],
                  cfg: PPOConfig, procs: Processes) -> dict[str, float]:
-    """One policy step on a mini-batch, of which ``batch`` is this process's share (perhaps empty)."""
+    """One policy step on a mini-batch, of which ``batch`` is this process's share (perhaps empty). The
+    loss is a mean over turns (or tokens), so each turn's part is backpropagated on its own and the
+    gradients add up: memory holds one turn's graph, whatever the mini-batch."""
     params = [p for p in actor.model.parameters() if p.requires_grad]
     optimizer.zero_grad()
     tokens = sum(len(e.token_ids) for e in batch)
     n = tokens if cfg.token_mean else len(batch)   # what the loss averages over
     n_all, tokens_all = procs.all_sum(n, tokens)
     sums = [0.0] * 4
-    if batch:
-        scored = [actor.score_response(e.prompt, e.token_ids, cfg.temperature, cfg.top_p) for e in batch]
-        new_logprobs = [s[0] for s in scored]
-        pg_loss, stats = policy_loss(new_logprobs, [e.old_logprobs for e in batch], [e.advantages for e in batch],
-                                     cfg.clip, cfg.token_mean)
-        ent = entropy([s[1] for s in scored], cfg.token_mean)
+    for e in batch:
+        new, logits = actor.score_response(e.prompt, e.token_ids, cfg.temperature, cfg.top_p)
+        pg_loss, stats = policy_loss([new], [e.old_logprobs], [e.advantages], cfg.clip, cfg.token_mean)
+        ent = entropy([logits], cfg.token_mean)
         loss = pg_loss - cfg.entropy_coef * ent
         if reference is not None:
             with torch.no_grad():
-                ref = [reference.response_logprobs(e.prompt, e.token_ids, cfg.temperature, cfg.top_p) for e in batch]
-            loss = loss + cfg.kl_coef * kl_to_reference(new_logprobs, ref, cfg.token_mean)
-        sums = [pg_loss.item() * n, ent.item() * n, stats.clip_fraction * tokens, stats.approx_kl * tokens]
+                ref = reference.response_logprobs(e.prompt, e.token_ids, cfg.temperature, cfg.top_p)
+            loss = loss + cfg.kl_coef * kl_to_reference([new], [ref], cfg.token_mean)
+        weight = len(e.token_ids) if cfg.token_mean else 1      # this turn's share of n
+        (loss * weight / n_all).backward()
+        sums = [sums[0] + pg_loss.item() * weight, sums[1] + ent.item() * weight,
+                sums[2] + stats.clip_fraction * len(e.token_ids), sums[3] + stats.approx_kl * len(e.token_ids)]
     pg, ent_, clipped, kl = procs.all_sum(*sums)
     metrics = {"policy_loss": pg / n_all, "entropy": ent_ / n_all, "clip_fraction": clipped / tokens_all,
                "approx_kl": kl / tokens_all}
     # Every process sees the same summed KL, so all of them take this step or none does.
     metrics["kl_stop"] = float(cfg.target_kl > 0 and metrics["approx_kl"] > cfg.target_kl)
     if not metrics["kl_stop"]:
-        if batch:
-            (loss * n / n_all).backward()
         step(optimizer, params, procs, cfg.max_grad_norm)
     return metrics
 
