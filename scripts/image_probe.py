@@ -9,6 +9,9 @@ reach the answer. These questions check that on their own, without the rest of a
 - `windows BAGS... -o OUT [--side W]`: a window of W pixels cut around each object (its centre projected
   into the image with the simulator's camera), "What is the object in the middle?" -> its type. The
   object is large here, so this asks for its shape without the search.
+- `place BAGS... -o OUT`: on the whole scene, "What object is located at [X, Y, Z]?" for each object with
+  coordinates of its own; the answer is its type. The first low-level turn needs exactly this: the
+  coordinates come from `additional_info`, the shape only from the image, at a place the question names.
 - `solid -o OUT [--samples N] [--seed S]`: an image of one solid colour (one of the scenes' 19, with a
   little pixel noise), "What colour is the image?". No search at all: if this is not learnt, no image
   reaches the answer.
@@ -30,6 +33,7 @@ import numpy as np
 from era_ros.agent_framework.visual_description import COLOR_RGB, left_to_right
 from sim_node.low_level.scene import SceneConfig, camera_matrices
 from trainer.datasets import load_episodes
+from trainer.priors.env_anchored import grid_text
 from trainer.sample import RAW, Sample, read_samples, write_samples
 
 
@@ -49,6 +53,16 @@ def colour_questions(bags: list[str]) -> list[Sample]:
         out += [Sample(prior=RAW, system="", user=f"What colour is the {o.type}?", image=image, response=o.color,
                        subtype="colour", level="low", episode_id=ep.episode_id, step=step)
                 for o in objects if types[o.type] == 1]
+    return out
+
+
+def place_questions(bags: list[str]) -> list[Sample]:
+    out = []
+    for ep, step, image, objects in first_scenes(bags):
+        grids = Counter(grid_text(o) for o in objects)
+        out += [Sample(prior=RAW, system="", user=f"What object is located at {grid_text(o)}?", image=image,
+                       response=o.type, subtype="place", level="low", episode_id=ep.episode_id, step=step)
+                for o in objects if grids[grid_text(o)] == 1]
     return out
 
 
@@ -106,6 +120,9 @@ def main() -> None:
     c = sub.add_parser("colour", help="colour questions from scene bags")
     c.add_argument("bags", nargs="+")
     c.add_argument("-o", "--out", required=True)
+    q = sub.add_parser("place", help="object-at-coordinates questions from scene bags")
+    q.add_argument("bags", nargs="+")
+    q.add_argument("-o", "--out", required=True)
     w = sub.add_parser("windows", help="object windows from scene bags")
     w.add_argument("bags", nargs="+")
     w.add_argument("-o", "--out", required=True)
@@ -123,6 +140,8 @@ def main() -> None:
         return
     if args.command == "colour":
         data = colour_questions(args.bags)
+    elif args.command == "place":
+        data = place_questions(args.bags)
     elif args.command == "windows":
         data = object_windows(args.bags, args.side)
     else:

@@ -242,7 +242,8 @@ def _lookups(plan: Plan, config: EnvAnchoredConfig, rng: random.Random) -> list[
 
 
 # ----------------------------------------------------------------------------------------------- low level
-def _grid(o: ObjectState) -> str:
+def grid_text(o: ObjectState) -> str:
+    """An object's grid position as the grounding questions and answers write it."""
     return "[" + ", ".join(str(int(v)) for v in o.grid) + "]"
 
 
@@ -257,7 +258,7 @@ def grounding_questions(objects: list[ObjectState], rng: random.Random) -> list[
     asked about in the form that would be ambiguous."""
     objs = [o for o in left_to_right(objects) if min(o.grid) >= 0][: len(_ORDINALS)]
     labels = [label(o) for o in objs]
-    grids = [_grid(o) for o in objs]
+    grids = [grid_text(o) for o in objs]
     rels = [relation(i, len(objs)) for i in range(len(objs))]
     out = []
     for i, o in enumerate(objs):
