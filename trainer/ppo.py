@@ -205,18 +205,19 @@ def step(optimizer, params: list, procs: Processes, max_grad_norm: float) -> Non
 
 
 def update_critic(critic: Critic, optimizer, batch: Sequence[Experience], cfg: PPOConfig, procs: Processes) -> float:
-    """One value step on a mini-batch, of which ``batch`` is this process's share (perhaps empty)."""
+    """One value step on a mini-batch, of which ``batch`` is this process's share (perhaps empty). As in
+    the actor's step, each turn's part of the mean is backpropagated on its own: memory holds one turn's
+    graph, whatever the mini-batch."""
     params = [p for p in critic.parameters() if p.requires_grad]
     optimizer.zero_grad()
     n = sum(len(e.old_values) for e in batch)      # turns, or tokens for the token-level estimators
     (n_all,) = procs.all_sum(n)
     loss_sum = 0.0
-    if batch:
-        values = torch.cat([critic_values(critic, e, cfg.gae) for e in batch])
-        old = torch.cat([e.old_values for e in batch])
-        loss = value_loss(values, old, torch.cat([e.returns for e in batch]) - old, cfg.value_clip)
-        (loss * n / n_all).backward()
-        loss_sum = loss.item() * n
+    for e in batch:
+        loss = value_loss(critic_values(critic, e, cfg.gae), e.old_values, e.returns - e.old_values, cfg.value_clip)
+        weight = len(e.old_values)                  # this turn's share of n
+        (loss * weight / n_all).backward()
+        loss_sum += loss.item() * weight
     step(optimizer, params, procs, cfg.max_grad_norm)
     (loss_all,) = procs.all_sum(loss_sum)
     return loss_all / n_all

@@ -165,6 +165,58 @@ def test_target_kl_skips_the_actor_step_once_the_policy_has_left_the_rollout_pol
     assert moved == steps and metrics["kl_stop"] == float(not steps)
 
 
+@pytest.mark.parametrize("token_mean", [False, True])
+def test_a_step_backpropagated_a_turn_at_a_time_follows_the_gradient_of_the_whole_mini_batchs_loss(
+        folder, policy, token_mean):
+    """update_actor and update_critic sum per-turn backward passes so that a whole rollout fits in memory;
+    the step must still be the gradient of the mini-batch's loss written in one piece."""
+    from agent_node.tiny_model import sample_dialogue
+    from trainer.critic import Critic
+    from trainer.data_parallel import Processes
+    from trainer.ppo import Experience, PPOConfig, update_actor, update_critic
+
+    cfg = PPOConfig(token_mean=token_mean, temperature=1.0, max_grad_norm=1e9)
+    batch = []
+    for i, adv in enumerate((1.5, -0.5, 0.8)):
+        system, user, _ = sample_dialogue(random.Random(20 + i), "low")
+        prompt = Prompt(system, user, np.random.default_rng(i).integers(0, 256, (56, 56, 3), dtype=np.uint8))
+        g = policy.generate(prompt, SamplingOptions(max_new_tokens=3 + 3 * i, temperature=1.0, seed=i))
+        n = len(g.token_ids)
+        batch.append(Experience(prompt, g.token_ids, torch.tensor(g.logprobs) - 0.1 * i, torch.full((n,), adv),
+                                torch.tensor([0.2 * i]), torch.tensor([adv + 0.2 * i])))
+    procs = Processes(0, 1, "cpu", False)
+
+    def check(model, whole_loss, step):
+        """SGD with lr 1 moves each weight by minus its gradient; compare with the one-piece loss's."""
+        params = [p for p in model.parameters() if p.requires_grad]
+        before = [p.detach().clone() for p in params]
+        model.train()
+        model.zero_grad()
+        whole_loss().backward()
+        expected = [p.grad.clone() for p in params]
+        step(torch.optim.SGD(params, lr=1.0))
+        model.eval()
+        with torch.no_grad():
+            for p, b, g in zip(params, before, expected):
+                assert torch.allclose(b - p, g, atol=1e-6, rtol=1e-4)
+                p.copy_(b)                   # the module-wide policy stays as the other tests expect it
+
+    def actor_loss():
+        scored = [policy.score_response(e.prompt, e.token_ids, cfg.temperature, cfg.top_p) for e in batch]
+        loss, _ = policy_loss([s[0] for s in scored], [e.old_logprobs for e in batch],
+                              [e.advantages for e in batch], cfg.clip, token_mean)
+        return loss - cfg.entropy_coef * entropy([s[1] for s in scored], token_mean)
+
+    def critic_loss():
+        values = torch.cat([critic.value(e.prompt)[None] for e in batch])
+        old = torch.cat([e.old_values for e in batch])
+        return value_loss(values, old, torch.cat([e.returns for e in batch]) - old, cfg.value_clip)
+
+    critic = Critic(folder)
+    check(policy.model, actor_loss, lambda opt: update_actor(policy, None, opt, batch, cfg, procs))
+    check(critic, critic_loss, lambda opt: update_critic(critic, opt, batch, cfg, procs))
+
+
 def test_whitened_advantages_have_mean_0_and_std_1_over_tokens_and_leave_the_value_targets():
     from trainer.data_parallel import Processes
     from trainer.ppo import Experience, whiten_advantages
