@@ -85,6 +85,9 @@ def command_for(spec: NodeSpec) -> list[str]:
     if spec.node_name:
         ros += ["-r", f"__node:={spec.name}"]
     if spec.namespace:
+        if not spec.namespace.startswith("/"):     # rcl refuses a relative one only inside the child
+            raise LaunchError(f"node '{spec.name}': namespace '{spec.namespace}' must start with '/' "
+                              f"(e.g. /{spec.namespace})")
         ros += ["-r", f"__ns:={spec.namespace}"]
     for k, v in spec.parameters.items():
         ros += ["-p", f"{k}:={_ros_value(v)}"]
@@ -111,9 +114,10 @@ class Graph:
             self.out.flush()
 
     def start(self) -> None:
-        for spec in self.specs:
+        commands = [command_for(spec) for spec in self.specs]     # a bad spec stops the graph before any child
+        for spec, command in zip(self.specs, commands):
             env = {**os.environ, **{k: str(v) for k, v in spec.env.items()}, "PYTHONUNBUFFERED": "1"}
-            proc = subprocess.Popen(command_for(spec), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                     env=env, text=True, bufsize=1, start_new_session=True)
             self.procs[spec.name] = proc
             threading.Thread(target=self._pump, args=(spec.name, proc), daemon=True).start()

@@ -85,6 +85,15 @@ def test_bad_graph_file_is_a_clear_error(tmp_path):
     assert out.returncode == 2 and "unknown executable 'no-such-node'" in out.stderr
 
 
+def test_a_relative_namespace_is_a_clear_error_before_any_node_starts(tmp_path):
+    graph = write_graph(tmp_path, f"  - {{name: a, executable: '{FIXTURE}'}}\n"
+                                  f"  - {{name: b, executable: '{FIXTURE}', namespace: vis}}\n")
+    out = subprocess.run([sys.executable, "-m", "era_ros.cli", "launch", str(graph)], cwd=ROOT,
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "namespace 'vis' must start with '/'" in out.stderr
+    assert "[launch] started" not in out.stdout + out.stderr
+
+
 def test_the_graph_stops_when_the_process_that_started_it_is_killed(tmp_path):
     """A parent that dies without its clean-up (SIGKILL here) takes its graph with it under --exit-with-parent;
     without the flag the graph keeps running, as a graph started by hand and left in the background should."""
