@@ -87,6 +87,9 @@ def _checked(path: Path, key: str, value, default):
             except (TypeError, ValueError):
                 ok = False
     elif isinstance(default, float):
+        if isinstance(value, str):
+            # YAML 1.1 reads an exponent without a dot ("1e-6", JSON's "5e-05") as a string.
+            value = _float_or_text(value)
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         value = float(value) if ok else value
     else:
@@ -94,6 +97,13 @@ def _checked(path: Path, key: str, value, default):
     if not ok:
         raise InputError(f"{path}: {key!r} must be {_kind(default)}, got {value!r}")
     return value
+
+
+def _float_or_text(text: str):
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def _kind(default) -> str:

@@ -1,5 +1,7 @@
 """Run settings from flags, a preset and a YAML file, in that order of precedence (trainer.run_config)."""
 import argparse
+import dataclasses
+import json
 
 import pytest
 
@@ -25,6 +27,15 @@ def test_file_fills_what_the_flags_leave_out_and_typed_flags_win(tmp_path):
     assert cfg.gamma == PPOConfig.gamma        # neither file nor flag: the default
 
 
+def test_a_runs_own_config_json_reads_back_as_its_config(tmp_path):
+    # JSON writes 5e-05 with no dot, which YAML 1.1 would leave a string.
+    cfg = PPOConfig(model="m", out="o", actor_lr=5e-5, entropy_coef=1e-3, subsets=("base", "spatial"))
+    run = tmp_path / "ppo_config.json"
+    run.write_text(json.dumps(dataclasses.asdict(cfg)))
+    assert "5e-05" in run.read_text()
+    assert parse("--config", str(run)) == cfg
+
+
 def test_preset_applies_below_the_flags():
     cfg = parse("--model", "m", "--out", "o", "--critic-lr", "5e-3", preset=PRESETS["embedded"])
     assert (cfg.actor_lr, cfg.critic_lr) == (PRESETS["embedded"]["actor_lr"], 5e-3)
@@ -33,6 +44,7 @@ def test_preset_applies_below_the_flags():
 @pytest.mark.parametrize("text, message", [
     ("model: m\nout: o\nactor_lrr: 1e-4\n", "unknown key 'actor_lrr'"),
     ("model: m\nout: o\niterations: many\n", "'iterations' must be an integer, got 'many'"),
+    ("model: m\nout: o\nactor_lr: small\n", "'actor_lr' must be a number, got 'small'"),
     ("model: m\nout: o\nrecord: 1\n", "'record' must be true or false, got 1"),
     ("model: m\nout: o\nsubsets: 3\n", "'subsets' must be a list, got 3"),
     ("- model\n", "expected a mapping"),
