@@ -31,8 +31,8 @@ from transformers.utils.chat_template_utils import render_jinja_template
 
 from agent_node.hf_backend import IMAGE_TOKEN
 from era_ros.agent_framework import prompts
-from era_ros.contract.action_space import ANGLE_RANGE, COLORS, POSITION_RANGE, SKILL_NAMES, Skill, skill_name
-from era_ros.contract.action_space import skill_takes_object
+from era_ros.contract.action_space import ALFRED_OBJECTS, ANGLE_RANGE, COLORS, POSITION_RANGE, SKILL_NAMES, Skill
+from era_ros.contract.action_space import skill_name, skill_takes_object
 from era_ros.contract.messages import HIGH, LOW, ObjectState
 from era_ros.agent_framework.response import SPECIAL_TOKENS as ERA_TOKENS
 from era_ros.agent_framework.response import ThoughtFields, format_response, format_skill_action, format_thought, format_vector_action
@@ -70,15 +70,6 @@ CHAT_TEMPLATE = (
     "{% if add_generation_prompt %}<|im_start|>assistant\n{% endif %}"
 )
 
-# ALFRED object classes (receptacles and pickables) used by the high-level skill names.
-ALFRED_OBJECTS = ("Apple", "Bread", "Tomato", "Lettuce", "Potato", "Egg", "Mug", "Cup", "Bowl", "Plate", "Pot",
-                  "Pan", "Knife", "ButterKnife", "Fork", "Spoon", "Spatula", "Ladle", "Kettle", "SoapBottle",
-                  "DishSponge", "Cloth", "Towel", "Book", "CD", "CellPhone", "CreditCard", "KeyChain",
-                  "Pencil", "Pen", "Pillow", "RemoteControl", "Watch", "Vase", "Statue", "Box", "Laptop",
-                  "AlarmClock", "BaseballBat", "TennisRacket", "Candle", "ToiletPaper", "SprayBottle",
-                  "Fridge", "Microwave", "CounterTop", "Sink", "SinkBasin", "DiningTable", "CoffeeMachine",
-                  "Cabinet", "Drawer", "Shelf", "Sofa", "ArmChair", "Bed", "Desk", "SideTable", "Dresser",
-                  "GarbageCan", "StoveBurner", "Toilet", "Bathtub", "DeskLamp", "FloorLamp", "Safe")
 SHAPES = ("cube", "star", "cylinder", "triangular prism", "moon", "container", "shape sorter", "sponge",
           "drawer", "cabinet", "tray", "ball", "block")
 

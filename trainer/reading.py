@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import random
 
-from era_ros.contract.action_space import ANGLE_RANGE, COLORS, POSITION_RANGE, Skill
+from era_ros.contract.action_space import ALFRED_OBJECTS, ANGLE_RANGE, COLORS, POSITION_RANGE, Skill, every_skill_name
 from era_ros.agent_framework.prompts import format_skill_set, history_entry
 from trainer.sample import READING, Sample
 
@@ -117,7 +117,15 @@ def _ids(rng: random.Random) -> tuple[str, str]:
     return _entry(rng, rng.sample(pairs, min(len(pairs), rng.randint(4, 45))))
 
 
-KINDS = {kind.__name__[1:]: kind for kind in (_numbered, _named, _history, _sentence, _line, _word_ids, _ids)}
+def _skill_ids(rng: random.Random) -> tuple[str, str]:
+    """The entry of a skill name in a skill set of the agent's own kind, grouped by verb as the simulator
+    groups it (every verb for each of 2-8 objects, where the simulator lists only the verbs an object
+    allows): the lookup the high-level action needs, on the names it is made of."""
+    return _entry(rng, every_skill_name(tuple(rng.sample(ALFRED_OBJECTS, rng.randint(2, 8)))))
+
+
+KINDS = {kind.__name__[1:]: kind
+         for kind in (_numbered, _named, _history, _sentence, _line, _word_ids, _ids, _skill_ids)}
 DEFAULT_KINDS = ("numbered", "named", "history", "sentence")
 
 

@@ -37,6 +37,17 @@ SKILL_NAMES = {"find": "find a {}", "pick up": "pick up the {}", "put down": "pu
                "drop": "drop the object in hand", "open": "open the {}", "close": "close the {}",
                "turn on": "turn on the {}", "turn off": "turn off the {}", "slice": "slice the {}"}
 
+# ALFRED object classes (receptacles, fixtures and pickables) that skill names are made of: the simulator's
+# and more, so the embedded model's tokenizer and reading corpus know names a real scene may hold.
+ALFRED_OBJECTS = ("Apple", "Bread", "Tomato", "Lettuce", "Potato", "Egg", "Mug", "Cup", "Bowl", "Plate", "Pot",
+                  "Pan", "Knife", "ButterKnife", "Fork", "Spoon", "Spatula", "Ladle", "Kettle", "SoapBottle",
+                  "DishSponge", "Cloth", "Towel", "Book", "CD", "CellPhone", "CreditCard", "KeyChain",
+                  "Pencil", "Pen", "Pillow", "RemoteControl", "Watch", "Vase", "Statue", "Box", "Laptop",
+                  "AlarmClock", "BaseballBat", "TennisRacket", "Candle", "ToiletPaper", "SprayBottle",
+                  "Fridge", "Microwave", "CounterTop", "Sink", "SinkBasin", "DiningTable", "CoffeeMachine",
+                  "Cabinet", "Drawer", "Shelf", "Sofa", "ArmChair", "Bed", "Desk", "SideTable", "Dresser",
+                  "GarbageCan", "StoveBurner", "Toilet", "Bathtub", "DeskLamp", "FloorLamp", "Safe", "Faucet")
+
 
 def skill_takes_object(verb: str) -> bool:
     return "{}" in SKILL_NAMES[verb]
@@ -48,6 +59,12 @@ def skill_name(verb: str, target: str = "") -> str:
     if skill_takes_object(verb) != bool(target):
         raise ValueError(f"'{verb}' takes {'an object' if skill_takes_object(verb) else 'no object'}, got {target!r}")
     return SKILL_NAMES[verb].format(target)
+
+
+def every_skill_name(objects: tuple[str, ...] = ALFRED_OBJECTS) -> list[str]:
+    """Every name `skill_name` can write of these objects (the object-free ones once), in SKILL_NAMES' order."""
+    return [skill_name(verb, obj) if skill_takes_object(verb) else skill_name(verb)
+            for verb in SKILL_NAMES for obj in (objects if skill_takes_object(verb) else ("",))]
 
 
 def parse_skill_name(name: str) -> tuple[str, str] | None:
