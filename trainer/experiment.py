@@ -9,6 +9,9 @@ on the demonstrated (seen) and on held-out episodes.
 - `rewards`: the reward components of PPO: outcome only, + subgoal, + behaviour, all.
 - `gae`: the advantage estimator of PPO: token-level, bi-level, turn-level (ERA's).
 
+The two PPO ablations also score the EPL model they all start from ("EPL only"), so a table shows what
+RL added, if anything, beside what each variant did.
+
 The shared stages (demonstrations, the environment-anchored pool, the EPL model the context and RL
 cells start from) and each finished cell are kept under OUT/NAME, so a rerun does only what is missing.
 The results go to results.json, table.md and plot.png there.
@@ -34,9 +37,10 @@ EXPERIMENTS = {
                 "history 5": {"context.history_steps": 5},
                 "full history": {"context.history_steps": "none"},
                 "history 1 w/o self-summarization": {"context.history_steps": 1, "context.keep_reflection": False}},
-    "rewards": {"outcome": {"reward": "outcome"}, "+ subgoal": {"reward": "subgoal"},
+    "rewards": {"EPL only": {}, "outcome": {"reward": "outcome"}, "+ subgoal": {"reward": "subgoal"},
                 "+ behaviour": {"reward": "behavior"}, "all (ERA)": {"reward": "all"}},
-    "gae": {"token-level": {"gae": "token"}, "bi-level": {"gae": "bi"}, "turn-level (ERA)": {"gae": "turn"}},
+    "gae": {"EPL only": {}, "token-level": {"gae": "token"}, "bi-level": {"gae": "bi"},
+            "turn-level (ERA)": {"gae": "turn"}},
 }
 
 
@@ -83,22 +87,26 @@ def run_cell(name: str, settings: dict, b, work: Path, seed: int, say) -> dict:
         return {"epl": fitted, **pipeline.seen_and_heldout(b, str(cell / "epl"), cell, f"/exp_{slug(name)}_s{seed}", progress)}
     base = work / f"epl_raw_s{seed}"   # the context and RL cells share one EPL model per seed
     pipeline.epl(b, model0, "raw", lambda: samples_from_bags([work / "demos"], [], "raw"), base, seed)
-    if any(k.startswith("context.") for k in settings):
+    if not settings or any(k.startswith("context.") for k in settings):   # no RL: the EPL model itself
         return pipeline.seen_and_heldout(b, str(base), cell, f"/exp_{slug(name)}_s{seed}", progress, agent_params=settings)
     actor, rows = pipeline.ppo(b, base, cell / "ppo", seed, **settings)
     return {"ppo": rows, **pipeline.seen_and_heldout(b, str(actor), cell, f"/exp_{slug(name)}_s{seed}", progress)}
 
 
 def summary(cells: dict[str, dict[int, dict]]) -> dict[str, dict]:
-    """Per cell: success rate on the seen and held-out episodes for each seed and their mean, and the
-    held-out input tokens per turn."""
+    """Per cell: success rate on the seen and held-out episodes for each seed and their mean, the mean
+    return over seeds (it still moves when no cell succeeds), and the held-out input tokens per turn."""
+    def mean(values):
+        return sum(values) / len(values) if values else None
+
     out = {}
     for name, by_seed in cells.items():
         row = {"seeds": sorted(by_seed)}
         for key in ("seen", "eval"):
-            rates = [r[key]["subsets"] for r in by_seed.values() if key in r]
-            per_seed = [sum(s["success_rate"] for s in subs.values()) / len(subs) for subs in rates]
-            row[key] = {"per_seed": per_seed, "mean": sum(per_seed) / len(per_seed) if per_seed else None}
+            runs = [r[key]["subsets"] for r in by_seed.values() if key in r]
+            per_seed = [mean([s["success_rate"] for s in subs.values()]) for subs in runs]
+            row[key] = {"per_seed": per_seed, "mean": mean(per_seed),
+                        "return": mean([mean([s["mean_return"] for s in subs.values()]) for subs in runs])}
         tokens = [s["input_tokens"] for r in by_seed.values() if "eval" in r for s in r["eval"]["subsets"].values()
                   if s["input_tokens"] is not None]
         row["input_tokens"] = sum(tokens) / len(tokens) if tokens else None
@@ -113,10 +121,14 @@ def markdown(name: str, rows: dict[str, dict]) -> str:
     def tokens(v) -> str:
         return "" if v is None else f"{v:.0f}"
 
-    head = f"| {name} | seeds | demonstrated: mean (per seed) | held-out: mean (per seed) | input tokens / turn |\n"
-    return head + "|---|---|---|---|---|\n" + "".join(
-        f"| {cell} | {len(r['seeds'])} | {rates(r['seen'])} | {rates(r['eval'])} | {tokens(r['input_tokens'])} |\n"
-        for cell, r in rows.items())
+    def returns(r) -> str:
+        return " / ".join("—" if r[k]["return"] is None else f"{r[k]['return']:+.2f}" for k in ("seen", "eval"))
+
+    head = (f"| {name} | seeds | demonstrated: mean (per seed) | held-out: mean (per seed) | mean return: "
+            "demonstrated / held-out | input tokens / turn |\n")
+    return head + "|---|---|---|---|---|---|\n" + "".join(
+        f"| {cell} | {len(r['seeds'])} | {rates(r['seen'])} | {rates(r['eval'])} | {returns(r)} "
+        f"| {tokens(r['input_tokens'])} |\n" for cell, r in rows.items())
 
 
 def plot(path: Path, title: str, rows: dict[str, dict]) -> None:
@@ -177,8 +189,10 @@ def run(args) -> int:
                                                   indent=2) + "\n")
     (work / "table.md").write_text(f"{title}\n\n" + markdown(args.name, rows))
     plot(work / "plot.png", title, rows)
-    report(f"{title}; results in {work}", [args.name, "seeds", "demonstrated", "held-out", "input tokens"],
+    report(f"{title}; results in {work}",
+           [args.name, "seeds", "demonstrated", "held-out", "return demonstrated", "return held-out", "input tokens"],
            [[c, len(r["seeds"]), percent(r["seen"]["mean"], ""), percent(r["eval"]["mean"], ""),
+             *("" if r[k]["return"] is None else round(r[k]["return"], 2) for k in ("seen", "eval")),
              "" if r["input_tokens"] is None else round(r["input_tokens"])] for c, r in rows.items()],
            {"experiment": args.name, "cells": rows, "out": str(work)}, args.json)
     return 0
@@ -190,7 +204,8 @@ def register(subparsers) -> None:
 
     p = add_report_command(subparsers, "experiment", run, "the paper's ablations on our suites (priors, context, "
                            "rewards, gae), resumable", __doc__,
-                           "experiment, out, cells{cell: {seeds, seen{per_seed, mean}, eval{per_seed, mean}, input_tokens}}.")
+                           "experiment, out, cells{cell: {seeds, seen{per_seed, mean, return}, "
+                           "eval{per_seed, mean, return}, input_tokens}}.")
     p.add_argument("name", metavar="NAME", help=f"the ablation: {', '.join(EXPERIMENTS)}")
     p.add_argument("--out", default="runs/experiments", help="experiments folder; NAME's cells go in OUT/NAME")
     p.add_argument("--seeds", type=comma_tuple(int), default=(0, 1), help="seeds of every cell, e.g. 0,1")
