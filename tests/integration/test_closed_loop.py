@@ -1,6 +1,5 @@
 """The first closed loop through separate processes over DDS: observation -> actor -> action -> next
 observation -> reward, with matching episode and step ids."""
-from era_ros.agent_framework.response import ParseError
 from tests.integration.graph import running_graph
 
 
@@ -19,17 +18,3 @@ def test_expert_episode_through_the_graph(tmp_path):
         assert all(abs(sum(t) - total) < 1e-9 for t, total in zip(r.reward_terms, r.rewards))
         assert r.feedback[-1].startswith("Last action was successful")
 
-
-def test_untrained_tiny_agent_runs_full_episode_and_is_penalised(tmp_path):
-    nodes = [{"name": "sim_node", "executable": "era-sim-node", "parameters": {"suite": "low", "image_size": 112}},
-             {"name": "agent_node", "executable": "era-agent-node", "parameters": {"tiny_size": "xs", "sampling.max_new_tokens": 48}},
-             {"name": "reward_node", "executable": "era-reward-node"}]
-    with running_graph(tmp_path, nodes) as client:
-        r = client.run_episode("base", 0)
-    assert not r.success
-    assert r.steps == 15                            # the step limit: nothing crashed, every turn was answered
-    assert len(r.rewards) == 15
-    unusable = [i for i, f in enumerate(r.feedback) if "could not be parsed" in f]
-    assert unusable, "an untrained model is expected to produce unusable outputs"
-    assert all(r.rewards[i] < 0 for i in unusable)  # each unusable output is penalised
-    assert all(any(e.value in f for e in ParseError) for i, f in enumerate(r.feedback) if i in unusable)

@@ -2,11 +2,13 @@
 model is fitted to the two low/base demonstrations of the sample bag, then run as the agent node through
 the evaluation harness on those same training episodes, beside the untrained model. Kept in the default
 run because it is the one test of the whole chain bag -> EPL -> agent node -> success; the harness's own
-claims ride on it: two graphs score each episode as one does, and garbage output scores nothing."""
+claims ride on it: two graphs score each episode as one does, and garbage output scores nothing, is
+penalised every turn and is told why."""
 import json
 from pathlib import Path
 
 from agent_node.tiny_model import init_tiny_model
+from era_ros.agent_framework.response import ParseError
 from trainer.datasets import build_prior, load_episodes
 from trainer.epl import EPLConfig, train
 from trainer.evaluate import evaluate
@@ -44,3 +46,7 @@ def test_epl_model_succeeds_on_its_demonstrations_where_untrained_fails(tmp_path
     untrained, episodes = run("untrained", model0, max_new_tokens=32, agent_params={"sampling.temperature": 1.0})
     assert untrained["success"] == 0 and untrained["unparsable_rate"] == 1.0 and untrained["invalid_rate"] == 1.0
     assert all(e["steps"] == 15 and len(e["prompt_tokens"]) == 15 for e in episodes)   # ran to the step limit
+    # every turn was answered, penalised, and told why its output was unusable
+    assert all(len(e["rewards"]) == 15 and max(e["rewards"]) < 0 for e in episodes)
+    assert all("could not be parsed" in f and any(p.value in f for p in ParseError)
+               for e in episodes for f in e["feedback"])
