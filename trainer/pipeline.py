@@ -4,7 +4,8 @@ is already on disk, so an interrupted run picks up where it stopped."""
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,7 +20,9 @@ class Budgets:
     train_episodes: int = field(default=10, metadata={"help": "expert demonstrations (training episodes 0..N-1)"})
     image_size: int = field(default=112, metadata={"help": "camera and model image side in pixels"})
     size: str = field(default="xs", metadata={"help": "tiny model size preset (xs, s, m); the smallest trains fastest"})
-    train_steps: int = field(default=800, metadata={"help": "EPL optimizer steps per run (full cosine schedule)"})
+    train_steps: int = field(default=800, metadata={
+        "help": "EPL optimizer steps on the demonstrations (full cosine schedule); a prior stage before them "
+                "(env-anc, ext-know) runs its own epochs on top, so every curriculum fits its trajectories alike"})
     train_budget_s: float = field(default=540.0, metadata={"help": "stop EPL early after this many seconds"})
     batch_size: int = field(default=16, metadata={"help": "EPL batch size"})
     lr: float = field(default=3e-3, metadata={"help": "EPL peak learning rate"})
@@ -74,6 +77,16 @@ def response_limit(model: Path, data: dict) -> int:
     return longest + longest // 4
 
 
+def stage_epochs(stages: Sequence, samples: dict, batch_size: int, trajectory_steps: int) -> tuple[int, ...]:
+    """Epochs of each curriculum stage: the prior stages keep theirs, the last one (the trajectories) gets
+    `trajectory_steps` steps, rounded to whole epochs. One step count shared out over the stages would
+    give a big prior pool most of it (1,959 grounding samples beside 56 raw ones left the raw stage 24
+    of 400 steps)."""
+    last = stages[-1]
+    per_epoch = math.ceil(sum(len(samples[p]) for p in last.priors) / batch_size)
+    return tuple(s.epochs for s in stages[:-1]) + (max(1, round(trajectory_steps / per_epoch)),)
+
+
 def epl(b: Budgets, model: Path, curriculum: str, data: Callable[[], dict], out: Path, seed: int) -> dict:
     """EPL of `model` on the curriculum's priors; {first_loss, final_loss, steps, seconds}. `data` builds
     the {prior: samples} only when the run is not already on disk (reading bags takes a while)."""
@@ -81,11 +94,12 @@ def epl(b: Budgets, model: Path, curriculum: str, data: Callable[[], dict], out:
 
     done = out / "epl_result.json"
     if not done.exists():
-        priors = {p for stage in resolve_curriculum(curriculum) for p in stage.priors}
-        cfg = EPLConfig(model=str(model), out=str(out), curriculum=curriculum, lr=b.lr, batch_size=b.batch_size,
-                        max_steps=b.train_steps, time_budget_s=b.train_budget_s, seed=seed, save_interval=0)
+        stages = resolve_curriculum(curriculum)
         samples = data()
-        r = train(cfg, {p: samples[p] for p in priors})
+        cfg = EPLConfig(model=str(model), out=str(out), curriculum=curriculum, lr=b.lr, batch_size=b.batch_size,
+                        epochs=stage_epochs(stages, samples, b.batch_size, b.train_steps),
+                        time_budget_s=b.train_budget_s, seed=seed, save_interval=0)
+        r = train(cfg, {p: samples[p] for stage in stages for p in stage.priors})
         done.write_text(json.dumps({"first_loss": r.first_loss, "final_loss": r.final_loss, "steps": r.steps,
                                     "seconds": r.seconds, "samples_per_second": r.samples_per_second}))
     return json.loads(done.read_text())
