@@ -109,7 +109,7 @@ def summary(cells: dict[str, dict[int, dict]]) -> dict[str, dict]:
                         "return": mean([mean([s["mean_return"] for s in subs.values()]) for subs in runs])}
         tokens = [s["input_tokens"] for r in by_seed.values() if "eval" in r for s in r["eval"]["subsets"].values()
                   if s["input_tokens"] is not None]
-        row["input_tokens"] = sum(tokens) / len(tokens) if tokens else None
+        row["input_tokens"] = mean(tokens)
         out[name] = row
     return out
 
