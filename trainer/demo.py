@@ -1,8 +1,9 @@
 """`era demo` (what `make demo` runs): the ERA pipeline end to end on the CPU, with nothing downloaded.
 
 1. collect scripted demonstrations through the ROS graph into a bag (sim + expert + reward + recorder);
-2. Embodied Prior Learning on the priors built from that bag, from the tiny Qwen2.5-VL-architecture
-   model built offline (or from `--model`, any Qwen2.5-VL folder);
+2. Embodied Prior Learning, ERA's curriculum by default: the environment-anchored priors from a pool of
+   fresh scenes (or task plans), then the trajectory-augmented priors built from that bag, from the tiny
+   Qwen2.5-VL-architecture model built offline (or from `--model`, any Qwen2.5-VL folder);
 3. online RL: turn-level PPO from the EPL model, the trainer acting in two namespaces over DDS, on the
    demonstrated training episodes;
 4. the untrained, EPL-only and EPL+RL models each run as the agent node through the evaluation harness,
@@ -21,7 +22,6 @@ from era_ros.cli.report import add_report_command, report
 
 def run(args) -> int:
     from trainer import pipeline
-    from trainer.datasets import build_prior, load_episodes
     from trainer.evaluate import main_table
     from trainer.run_config import config_from_args
 
@@ -33,28 +33,33 @@ def run(args) -> int:
 
     say(f"1/4 collecting {b.train_episodes} expert demonstrations ({b.suite}/{b.subset}, train split)")
     collected = pipeline.collect_demonstrations(b, work / "demos", namespace="/demo_collect")
-    episodes = load_episodes([work / "demos"])
-    data = {p: build_prior(p, episodes) for p in args.priors}
-    say(f"   {len(episodes)} episodes -> " + ", ".join(f"{len(v)} {k} samples" for k, v in data.items()))
+    if any("env_anc" in c for c in args.curricula):
+        say(f"   and the environment-anchored pool: {10 * b.train_episodes} fresh "
+            + ("scenes" if b.suite == "low" else "task plans") + " of later training episodes")
+    data = {c: pipeline.curriculum_samples(b, work, c, "/demo_scenes") for c in args.curricula}
+    for c, samples in data.items():
+        say(f"   {c}: " + ", ".join(f"{len(v)} {k} samples" for k, v in samples.items()))
 
     model0 = Path(args.model) if args.model else pipeline.initial_model(b, work / "model_init", args.seed)
     if not b.max_new_tokens:
-        b.max_new_tokens = pipeline.response_limit(model0, data)
+        b.max_new_tokens = pipeline.response_limit(model0, {(c, p): v for c, d in data.items() for p, v in d.items()})
         say(f"   agent response limit: {b.max_new_tokens} tokens (the longest demonstrated response + 25 %)")
-    trained = {}
-    for prior in args.priors:
-        say(f"2/4 EPL on the {prior} prior: {b.train_steps} steps (budget {b.train_budget_s:.0f} s)")
-        trained[prior] = r = pipeline.epl(b, model0, prior, lambda: data, work / f"epl_{prior}", args.seed)
+    trained, folders = {}, {c: work / f"epl_{c.replace('+', '_')}" for c in args.curricula}
+    for c in args.curricula:
+        say(f"2/4 EPL, curriculum {c}: " + ("one epoch of the pool, then " if "env_anc" in c else "")
+            + f"{b.train_steps} steps on the demonstrations (budget {b.train_budget_s:.0f} s)")
+        trained[c] = r = pipeline.epl(b, model0, c, lambda c=c: data[c], folders[c], args.seed)
         say(f"   loss {r['first_loss']:.3f} -> {r['final_loss']:.3f} in {r['steps']} steps "
             f"({r['seconds']:.0f} s, {r['samples_per_second']:.1f} samples/s)")
 
-    models = {"untrained": str(model0), **{f"EPL ({p})": str(work / f"epl_{p}") for p in args.priors}}
+    models = {"untrained": str(model0), **{f"EPL ({c})": str(folders[c]) for c in args.curricula}}
     ppo_rows = []
     if b.ppo_iterations:
-        say(f"3/4 PPO from EPL ({args.priors[0]}): {b.ppo_iterations} iterations of {b.ppo_episodes} episodes "
+        first = args.curricula[0]
+        say(f"3/4 PPO from EPL ({first}): {b.ppo_iterations} iterations of {b.ppo_episodes} episodes "
             f"over 2 namespaces, cycling the {b.train_episodes} demonstrated episodes")
-        actor, ppo_rows = pipeline.ppo(b, work / f"epl_{args.priors[0]}", work / "ppo", args.seed)
-        models[f"EPL ({args.priors[0]}) + RL"] = str(actor)
+        actor, ppo_rows = pipeline.ppo(b, folders[first], work / "ppo", args.seed)
+        models[f"EPL ({first}) + RL"] = str(actor)
         curve = " ".join(f"{r['success']:.2f}" for r in ppo_rows)
         say(f"   rollout success by iteration: {curve} (curves in {work / 'ppo' / 'curves.png'})")
 
@@ -83,14 +88,18 @@ def run(args) -> int:
 
 
 def register(subparsers) -> None:
+    from trainer.epl import CURRICULA
     from trainer.pipeline import Budgets
     from trainer.run_config import add_config_flags
 
     p = add_report_command(subparsers, "demo", run, "the main job end to end on the embedded default (make demo)",
-                           __doc__, "collect, epl{prior: {first_loss, final_loss, steps, seconds}}, ppo[metrics rows], "
-                           "eval{agent: {seen, eval: era eval result}}, wall_s, workdir.")
-    p.add_argument("--priors", nargs="+", default=["raw"], choices=["raw", "traj_aug"],
-                   help="EPL runs to compare (each trains its own copy of the model); PPO starts from the first")
+                           __doc__, "collect, epl{curriculum: {first_loss, final_loss, steps, seconds}}, "
+                           "ppo[metrics rows], eval{agent: {seen, eval: era eval result}}, wall_s, workdir.")
+    p.add_argument("--curricula", nargs="+", default=["env_anc+traj_aug"],
+                   choices=[c for c in CURRICULA if not c.startswith("ext_know")],
+                   help="EPL curricula to compare, each training its own copy of the model; PPO starts from the "
+                        "first. The default is ERA's: environment-anchored, then trajectory-augmented priors (the "
+                        "ext_know ones need a QA file: era train epl --external)")
     p.add_argument("--model", default="", help="start from this Qwen2.5-VL folder instead of a fresh tiny model")
     p.add_argument("--gif", type=int, default=1, help="GIFs of the last model's first N episodes of each evaluation")
     p.add_argument("--seed", type=int, default=0, help="model init, data order and rollout seed")

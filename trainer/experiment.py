@@ -19,8 +19,6 @@ The results go to results.json, table.md and plot.png there.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -50,43 +48,19 @@ def slug(cell: str) -> str:
     return "_".join("".join(c if c.isalnum() else " " for c in cell).split())
 
 
-def pool(b, work: Path) -> tuple[list[Path], list[str]]:
-    """The environment-anchored priors' own sources: fresh scenes (low level, a bag) or task plans of
-    training episodes after the demonstrated ones (high level, `era sim plans` in its own process: the
-    trainer does not import the simulator)."""
-    if b.suite == "low":
-        from trainer.collect import collect
-
-        scenes = work / "scenes"
-        if not (scenes / "metadata.yaml").exists():
-            collect("low", [b.subset], 10 * b.train_episodes, "train", scenes, b.image_size, namespace="/exp_scenes",
-                    first_index=b.train_episodes, progress=lambda _: None, resets_only=True)
-        return [scenes], []
-    plans = work / "plans.jsonl"
-    if not plans.exists():
-        subprocess.run([sys.executable, "-m", "era_ros.cli", "sim", "plans", "-o", str(plans), "--episodes",
-                        str(10 * b.train_episodes), "--first-index", str(b.train_episodes), "--subsets", b.subset],
-                       check=True, stdout=subprocess.DEVNULL)
-    return [], [str(plans)]
-
-
 def run_cell(name: str, settings: dict, b, work: Path, seed: int, say) -> dict:
     from trainer import pipeline
-    from trainer.epl_cli import samples_from_bags
 
     cell = work / "cells" / f"{slug(name)}_s{seed}"
     model0 = pipeline.initial_model(b, work / f"model_init_s{seed}", seed)
     progress = lambda line: say("   " + line)  # noqa: E731
     if "curriculum" in settings:   # priors: EPL of a fresh model, then evaluation
-        bags, plans = [work / "demos"], []
-        if "env_anc" in settings["curriculum"]:
-            extra_bags, plans = pool(b, work)
-            bags += extra_bags
-        fitted = pipeline.epl(b, model0, settings["curriculum"],
-                              lambda: samples_from_bags(bags, [], settings["curriculum"], plans), cell / "epl", seed)
+        curriculum = settings["curriculum"]
+        data = lambda: pipeline.curriculum_samples(b, work, curriculum, "/exp_scenes")  # noqa: E731
+        fitted = pipeline.epl(b, model0, curriculum, data, cell / "epl", seed)
         return {"epl": fitted, **pipeline.seen_and_heldout(b, str(cell / "epl"), cell, f"/exp_{slug(name)}_s{seed}", progress)}
     base = work / f"epl_raw_s{seed}"   # the context and RL cells share one EPL model per seed
-    pipeline.epl(b, model0, "raw", lambda: samples_from_bags([work / "demos"], [], "raw"), base, seed)
+    pipeline.epl(b, model0, "raw", lambda: pipeline.curriculum_samples(b, work, "raw"), base, seed)
     if not settings or any(k.startswith("context.") for k in settings):   # no RL: the EPL model itself
         return pipeline.seen_and_heldout(b, str(base), cell, f"/exp_{slug(name)}_s{seed}", progress, agent_params=settings)
     actor, rows = pipeline.ppo(b, base, cell / "ppo", seed, **settings)
@@ -170,10 +144,8 @@ def run(args) -> int:
     say = lambda text: print(f"[experiment {args.name} {time.monotonic() - start:5.0f} s] {text}", flush=True)  # noqa: E731
     pipeline.collect_demonstrations(b, work / "demos", namespace="/exp_collect")
     if not b.max_new_tokens:
-        from trainer.epl_cli import samples_from_bags
-
         model0 = pipeline.initial_model(b, work / "model_init_s0", 0)
-        b.max_new_tokens = pipeline.response_limit(model0, samples_from_bags([work / "demos"], [], "traj_aug"))
+        b.max_new_tokens = pipeline.response_limit(model0, pipeline.curriculum_samples(b, work, "traj_aug"))
     cells: dict[str, dict[int, dict]] = {}
     for seed in args.seeds:
         for name, settings in EXPERIMENTS[args.name].items():

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,13 +22,13 @@ class Budgets:
     train_episodes: int = field(default=10, metadata={"help": "expert demonstrations (training episodes 0..N-1)"})
     image_size: int = field(default=112, metadata={"help": "camera and model image side in pixels"})
     size: str = field(default="xs", metadata={"help": "tiny model size preset (xs, s, m); the smallest trains fastest"})
-    train_steps: int = field(default=800, metadata={
+    train_steps: int = field(default=400, metadata={
         "help": "EPL optimizer steps on the demonstrations (full cosine schedule); a prior stage before them "
                 "(env-anc, ext-know) runs its own epochs on top, so every curriculum fits its trajectories alike"})
-    train_budget_s: float = field(default=540.0, metadata={"help": "stop EPL early after this many seconds"})
+    train_budget_s: float = field(default=600.0, metadata={"help": "stop EPL early after this many seconds"})
     batch_size: int = field(default=16, metadata={"help": "EPL batch size"})
     lr: float = field(default=3e-3, metadata={"help": "EPL peak learning rate"})
-    ppo_iterations: int = field(default=8, metadata={"help": "PPO iterations after EPL (0: no online RL)"})
+    ppo_iterations: int = field(default=4, metadata={"help": "PPO iterations after EPL (0: no online RL)"})
     ppo_episodes: int = field(default=4, metadata={"help": "rollout episodes per PPO iteration"})
     ppo_actor_lr: float = field(default=1e-5, metadata={
         "help": "PPO actor learning rate, below the embedded preset's: at that rate PPO lowered the success of "
@@ -34,9 +36,10 @@ class Budgets:
     ppo_temperature: float = field(default=0.5, metadata={
         "help": "rollout sampling temperature, below 1 so that more of a small model's sampled outputs parse "
                 "(docs/results.md)"})
-    seen_episodes: int = field(default=10, metadata={
-        "help": "demonstrated training episodes replayed per model (the layouts EPL saw; 0: skip)"})
-    eval_episodes: int = field(default=10, metadata={"help": "held-out evaluation episodes per model and subset"})
+    seen_episodes: int = field(default=5, metadata={
+        "help": "demonstrated training episodes replayed per model (the layouts EPL saw; 0: skip); 5 and 5 "
+                "keep make demo inside 20 minutes, the tables in docs/results.md use 10 and 10"})
+    eval_episodes: int = field(default=5, metadata={"help": "held-out evaluation episodes per model and subset"})
     eval_subsets: tuple[str, ...] = field(default=("base",), metadata={
         "help": "subsets of the held-out evaluation (base is seen in training; the others test generalisation)"})
     namespaces: int = field(default=2, metadata={"help": "graphs each evaluation runs side by side"})
@@ -57,6 +60,39 @@ def collect_demonstrations(b: Budgets, out: Path, namespace: str = "/pipeline_co
         done.write_text(json.dumps(collect(b.suite, [b.subset], b.train_episodes, "train", out, b.image_size,
                                            namespace=namespace, progress=lambda _: None)))
     return json.loads(done.read_text())
+
+
+def env_anchored_pool(b: Budgets, work: Path, namespace: str = "/pipeline_scenes") -> tuple[list[Path], list[str]]:
+    """The environment-anchored priors' own sources, 10 x the demonstrations (the paper derives them from
+    the whole training set, not from the trajectories): fresh scenes at the low level (a bag of resets),
+    task plans of training episodes after the demonstrated ones at the high level (`era sim plans` in its
+    own process: the trainer does not import the simulator). (bags, plan files)."""
+    if b.suite == "low":
+        from trainer.collect import collect
+
+        scenes = work / "scenes"
+        if not (scenes / "metadata.yaml").exists():
+            collect("low", [b.subset], 10 * b.train_episodes, "train", scenes, b.image_size, namespace=namespace,
+                    first_index=b.train_episodes, progress=lambda _: None, resets_only=True)
+        return [scenes], []
+    plans = work / "plans.jsonl"
+    if not plans.exists():
+        subprocess.run([sys.executable, "-m", "era_ros.cli", "sim", "plans", "-o", str(plans), "--episodes",
+                        str(10 * b.train_episodes), "--first-index", str(b.train_episodes), "--subsets", b.subset],
+                       check=True, stdout=subprocess.DEVNULL)
+    return [], [str(plans)]
+
+
+def curriculum_samples(b: Budgets, work: Path, curriculum: str, namespace: str = "/pipeline_scenes") -> dict:
+    """{prior: samples} of every stage of `curriculum`, from the demonstrations at work/demos and, for an
+    environment-anchored stage, from the pool beside them (built on first use)."""
+    from trainer.epl_cli import samples_from_bags
+
+    bags, plans = [work / "demos"], []
+    if "env_anc" in curriculum:
+        pool_bags, plans = env_anchored_pool(b, work, namespace)
+        bags += pool_bags
+    return samples_from_bags(bags, [], curriculum, plans)
 
 
 def initial_model(b: Budgets, out: Path, seed: int) -> Path:

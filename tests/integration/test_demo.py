@@ -1,4 +1,4 @@
-"""The whole `era demo` pipeline at toy scale: collect through the graph, EPL from the bag, PPO over two
+"""The whole `era demo` pipeline at toy scale: collect through the graph, EPL on ERA's curriculum, PPO over two
 namespaces, evaluate the three models through the harness. Slow (a few minutes on 2 cores): `make test-slow`."""
 import json
 import os
@@ -22,14 +22,16 @@ def test_demo_runs_end_to_end(tmp_path):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert result["collect"]["subsets"]["base"]["success"] == 3
-    assert result["epl"]["raw"]["steps"] == 4
-    assert set(result["eval"]) == {"untrained", "EPL (raw)", "EPL (raw) + RL"} and len(result["ppo"]) == 1
+    assert result["epl"]["env_anc+traj_aug"]["steps"] > 4   # ERA's curriculum: an epoch of the pool, then 4 steps
+    assert (tmp_path / "demo" / "scenes" / "metadata.yaml").exists()   # the pool: 10 x 3 fresh scenes
+    assert set(result["eval"]) == {"untrained", "EPL (env_anc+traj_aug)", "EPL (env_anc+traj_aug) + RL"}
+    assert len(result["ppo"]) == 1
     for runs in result["eval"].values():
         assert runs["seen"]["split"] == "train" and set(runs["seen"]["subsets"]) == {"base"}
         assert runs["eval"]["split"] == "eval" and set(runs["eval"]["subsets"]) == {"base", "spatial"}
     demo = tmp_path / "demo"
     assert (demo / "results.json").exists() and (demo / "ppo" / "curves.png").exists()
-    assert "| EPL (raw) + RL |" in (demo / "table.md").read_text()
+    assert "| EPL (env_anc+traj_aug) + RL |" in (demo / "table.md").read_text()
     assert sorted(p.name for p in demo.glob("eval/*/*/gifs/*.gif")) == ["base_0.gif", "base_0.gif", "spatial_0.gif"]
 
 
