@@ -78,7 +78,8 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
                                   "value_clip": args.value_clip, "critic_warmup": args.critic_warmup,
                                   "image_size": args.image_size,
                                   "max_new_tokens": max_new_tokens, "seed": seed,
-                                  "save_interval": 0, "record": False, "progress": False}))
+                                  # a checkpoint every iteration (the default): a run stopped early leaves an actor
+                                  "record": False, "progress": False}))
     ppo_s = time.monotonic() - start
     with_rl = evaluate_both(str(work / "ppo" / "checkpoint" / "actor"), level, args, max_new_tokens, work / "epl_rl")
     return {"level": level, "seed": seed, "epl": {"steps": epl.steps, "first_loss": epl.first_loss,
