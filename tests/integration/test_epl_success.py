@@ -1,7 +1,7 @@
 """The claim the demo makes, at test scale: EPL from a recorded bag makes the agent succeed. The xs tiny
 model is fitted to the first low/base demonstration of the sample bag, then run as the agent node through
 the evaluation harness on the first two training episodes; over two graphs it scores each episode as over
-one. This chain (bag -> EPL -> agent node -> success) is slow, about 140 s on 2 cores, so it runs with
+one. This chain (bag -> EPL -> agent node -> success) is slow, about two minutes on 2 cores, so it runs with
 `make test-slow` and `make demo`; the default run keeps the harness's garbage claim, which needs no fit
 (docs/decisions.md, "The default suite's budget")."""
 import json
