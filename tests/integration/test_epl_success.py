@@ -8,13 +8,13 @@ import json
 from pathlib import Path
 
 import pytest
-from transformers import AutoTokenizer
 
 from agent_node.tiny_model import init_tiny_model
 from era_ros.agent_framework.response import ParseError
 from trainer.datasets import build_prior, load_episodes
 from trainer.epl import EPLConfig, train
 from trainer.evaluate import evaluate
+from trainer.pipeline import response_limit
 from trainer.sample import RAW
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -51,10 +51,7 @@ def test_epl_model_succeeds_on_its_demonstration_and_two_graphs_score_it_as_one(
                              batch_size=len(samples), micro_batch_size=len(samples), max_steps=200, save_interval=0,
                              progress=False), {RAW: samples})
     assert result.final_loss < 0.01 * result.first_loss
-    # The response limit the scripts use: the longest demonstrated response and a quarter more.
-    tokenizer = AutoTokenizer.from_pretrained(model0)
-    longest = max(len(tokenizer(s.response)["input_ids"]) for s in samples)
-    limit = longest + longest // 4
+    limit = response_limit(model0, {RAW: samples})   # the demo's: the longest demonstrated response + 25 %
 
     _, trained = run(tmp_path, "trained", tmp_path / "epl", max_new_tokens=limit)
     demonstrated = trained[0]
