@@ -20,22 +20,18 @@ from pathlib import Path
 
 def demonstrations(level: str, args, out: Path) -> tuple[Path, int]:
     """The level's demonstration bag and the agent's response limit (longest demonstrated response + 25 %)."""
-    from transformers import AutoTokenizer
-
     from agent_node.tiny_model import init_tiny_model
     from trainer.collect import collect
     from trainer.datasets import build_prior, load_episodes
+    from trainer.pipeline import response_limit
     from trainer.sample import RAW
 
     bag = out / f"demos_{level}"
     if not bag.exists():
         collect(level, ["base"], args.demos, "train", bag, args.image_size, namespace=f"/learn_collect_{level}",
                 progress=lambda _: None)
-    samples = build_prior(RAW, load_episodes([bag]))
-    tokenizer = AutoTokenizer.from_pretrained(init_tiny_model(out / "tokenizer_probe", size=args.size,
-                                                              image_size=args.image_size))
-    longest = max(len(tokenizer(s.response)["input_ids"]) for s in samples)
-    return bag, longest + longest // 4
+    tokenizer_probe = init_tiny_model(out / "tokenizer_probe", size=args.size, image_size=args.image_size)
+    return bag, response_limit(tokenizer_probe, {RAW: build_prior(RAW, load_episodes([bag]))})
 
 
 def evaluate_both(model: str, level: str, args, max_new_tokens: int, work: Path) -> dict:
