@@ -4,7 +4,7 @@ actor is, with a scalar head on the hidden state of the last prompt position.
 The paper's value function sees the state input alone (observation, instruction, interaction history),
 never the response, so one forward over the turn's prompt gives V(x_t). The head starts at zero output
 (zero weights and bias) so the critic's first estimates do not depend on a random head; the critic
-warm-up fits it before the actor moves. Saved as the backbone's `save_pretrained` folder plus
+warm-up fits it before the actor moves, by gradient steps or (`--critic-fit`) first by least squares. Saved as the backbone's `save_pretrained` folder plus
 `value_head.safetensors`, so the backbone part opens with plain transformers.
 """
 from __future__ import annotations
@@ -36,15 +36,36 @@ class Critic(torch.nn.Module):
     def build_inputs(self, prompt):
         return self.backbone.build_inputs(prompt)
 
-    def forward(self, inputs) -> torch.Tensor:
-        """One value per row of ``inputs``, read at each row's last attended position (either padding side)."""
+    def states(self, inputs) -> torch.Tensor:
+        """The hidden state the head reads, one per row of ``inputs``: each row's last attended position
+        (either padding side)."""
         hidden = self.backbone.model.model(**inputs).last_hidden_state
         mask = inputs["attention_mask"]
         last = mask.shape[1] - 1 - mask.flip(1).argmax(1)
-        return self.head(hidden[torch.arange(hidden.shape[0], device=hidden.device), last]).squeeze(-1).float()
+        return hidden[torch.arange(hidden.shape[0], device=hidden.device), last]
+
+    def forward(self, inputs) -> torch.Tensor:
+        return self.head(self.states(inputs)).squeeze(-1).float()
 
     def value(self, prompt) -> torch.Tensor:
         return self(self.build_inputs(prompt))[0]
+
+    @torch.no_grad()
+    def fit_head(self, states: torch.Tensor, targets: torch.Tensor, ridge: float) -> None:
+        """Set the head to the ridge least-squares fit of ``targets`` on ``states`` (one row per turn).
+
+        The backbone's states share a large common component and differ between turns by about a tenth of
+        it, so gradient steps on the head from zero fit them slowly: at the high level, 55 AdamW steps at
+        1e-3 explained about 1 % of a fresh rollout's return, while this fit on the same rollout explains
+        about 60-78 % (docs/results.md). The penalty acts on standardised states, so it does not depend on
+        their scale; the solution is folded back into the head's weight and bias."""
+        x, y = states.double(), targets.double()
+        mean, std = x.mean(0), x.std(0) + 1e-6
+        z = (x - mean) / std
+        eye = torch.eye(z.shape[1], dtype=z.dtype, device=z.device)
+        w = torch.linalg.solve(z.T @ z + ridge * eye, z.T @ (y - y.mean()))
+        self.head.weight.copy_((w / std)[None].to(self.head.weight.dtype))
+        self.head.bias.fill_((y.mean() - (mean / std) @ w).item())
 
     def token_values(self, prompt, token_ids) -> torch.Tensor:
         """The value before each response token (for the token- and bi-level estimators): the head on the

@@ -90,6 +90,9 @@ class PPOConfig:
         "help": "freeze the vision towers (paper: frozen at the high level, trained at the low level)"})
     critic_warmup: int = field(default=3, metadata={
         "help": "critic-only passes over the initial rollout; the actor first moves on the next one (paper: 3)"})
+    critic_fit: float = field(default=0.0, metadata={
+        "help": "before the warm-up, set the value head to a ridge least-squares fit of the initial rollout's "
+                "value targets, with this penalty on standardised states (0 = off, the paper)"})
     temperature: float = field(default=1.0, metadata={"help": "rollout sampling temperature (evaluation is greedy)"})
     top_p: float = field(default=1.0, metadata={"help": "rollout nucleus mass"})
     max_new_tokens: int = field(default=512, metadata={"help": "response length limit per turn"})
@@ -268,6 +271,15 @@ def minibatches(items: Sequence[Experience], size: int, rng: random.Random, proc
     return chunks + [[] for _ in range(most - len(chunks))]
 
 
+@torch.no_grad()
+def fit_value_head(critic: Critic, batch: Sequence[Experience], ridge: float, procs: Processes) -> None:
+    """The closed-form start of the critic warm-up: one head fitted to every process's turns, V(x_t) to
+    its target (the first token's, for the token-level estimators), so all processes hold the same head."""
+    mine = [(critic.states(critic.build_inputs(e.prompt))[0].cpu(), e.returns[0].item()) for e in batch]
+    pairs = [pair for share in procs.gather(mine) for pair in share]
+    critic.fit_head(torch.stack([s for s, _ in pairs]), torch.tensor([t for _, t in pairs]), ridge)
+
+
 def update(iteration: int, episodes: Sequence[EpisodeRecord], actor: HFPolicy, critic: Critic,
            reference: HFPolicy | None, actor_opt, critic_opt, cfg: PPOConfig, rng: random.Random,
            procs: Processes) -> list[dict]:
@@ -280,6 +292,9 @@ def update(iteration: int, episodes: Sequence[EpisodeRecord], actor: HFPolicy, c
     computed once per rollout, before any step, and every epoch reuses them (as CleanRL does)."""
     batch = experiences(episodes, critic, cfg)
     losses: list[dict] = [{"explained_variance": explained_variance(batch, procs)}]
+    if iteration == 0 and cfg.critic_fit > 0:
+        fit_value_head(critic, batch, cfg.critic_fit, procs)
+        batch = experiences(episodes, critic, cfg)   # advantages and targets from the fitted head
     if iteration == 0 and cfg.critic_warmup > 0:
         for k in range(cfg.critic_warmup):
             batch = batch if k == 0 else experiences(episodes, critic, cfg)   # targets from the fitted critic

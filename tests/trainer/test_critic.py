@@ -64,3 +64,18 @@ def test_the_first_token_value_is_the_state_value(folder):
         values = critic.token_values(prompt, [5, 6, 7])
         assert values.shape == (3,)
         assert values[0].item() == pytest.approx(critic.value(prompt).item(), abs=1e-5)
+
+
+def test_the_head_fit_recovers_a_linear_value_of_states_that_differ_little(folder):
+    """States shaped like the backbone's (a large shared part, small differences between turns): a tiny
+    penalty recovers a linear value of them, a large one shrinks every value to the targets' mean."""
+    critic = Critic(folder)
+    hidden = critic.head.in_features
+    generator = torch.Generator().manual_seed(0)
+    states = 3.0 + 0.1 * torch.randn(4 * hidden, hidden, generator=generator)
+    targets = states @ torch.randn(hidden, generator=generator) - 2.0
+    critic.fit_head(states, targets, ridge=1e-6)
+    with torch.no_grad():
+        assert critic.head(states).squeeze(-1) == pytest.approx(targets.tolist(), abs=1e-3)
+        critic.fit_head(states, targets, ridge=1e9)
+        assert critic.head(states).squeeze(-1) == pytest.approx([targets.mean().item()] * len(targets), abs=1e-3)

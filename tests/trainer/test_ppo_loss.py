@@ -278,6 +278,28 @@ def test_the_warm_up_rollout_trains_only_the_critic(folder, episode, iteration, 
     assert losses[0]["explained_variance"] == pytest.approx(0.0, abs=1e-6)   # the head starts at zero
 
 
+@pytest.mark.parametrize("ridge", [0.0, 1e-6])
+def test_the_critic_fit_sets_the_head_to_the_first_rollouts_value_targets(folder, episode, ridge):
+    """With ``critic_fit`` the warm-up starts from a least-squares head on the first rollout's turns (three
+    turns, so it interpolates their λ-returns under the zero head); without it, and with optimizers that
+    cannot move anything, the values stay zero."""
+    from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+    from trainer.advantages import turn_level_gae
+    from trainer.critic import Critic
+    from trainer.data_parallel import Processes
+    from trainer.ppo import PPOConfig, update
+
+    actor, critic = HFPolicy(HFPolicyConfig(model=str(folder), device="cpu")), Critic(folder)
+    frozen = lambda module: torch.optim.AdamW([p for p in module.parameters() if p.requires_grad], lr=0.0)  # noqa: E731
+    cfg = PPOConfig(minibatch_turns=2, temperature=1.0, critic_warmup=1, critic_fit=ridge)
+    update(0, [episode], actor, critic, None, frozen(actor.model), frozen(critic), cfg, random.Random(0),
+           Processes(0, 1, "cpu", False))
+    with torch.no_grad():
+        values = [critic.value(t.prompt).item() for t in episode.turns]
+    targets = turn_level_gae([t.reward for t in episode.turns], [0.0] * 3, cfg.gamma, cfg.lam, 0.0)
+    assert values == (pytest.approx(targets, abs=1e-3) if ridge else [0.0] * 3)
+
+
 def test_every_epoch_reuses_the_advantages_scored_before_the_first_step(folder, episode, monkeypatch):
     import trainer.ppo
 
