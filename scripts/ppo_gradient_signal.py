@@ -68,11 +68,15 @@ def main() -> None:
     ap.add_argument("--max-new-tokens", type=int, default=456, help="response length limit per turn")
     ap.add_argument("--temperature", type=float, default=0.5, help="rollout sampling temperature")
     ap.add_argument("--lam", type=float, default=0.9, help="GAE lambda")
+    ap.add_argument("--suite", default="low", choices=["low", "high"], help="task level")
+    ap.add_argument("--reward", default="subgoal", help="reward components (as `era train ppo --reward`)")
+    ap.add_argument("--critic-fit", type=float, default=0.0,
+                    help="ridge penalty of the least-squares head fit before the warm-up (0 = off)")
     args = ap.parse_args()
-    cfg = dataclasses.replace(PPOConfig(), model=args.model, out=args.out, suite="low", envs=2,
+    cfg = dataclasses.replace(PPOConfig(), model=args.model, out=args.out, suite=args.suite, envs=2,
                               episodes_per_iteration=args.episodes, train_episodes=args.train_episodes,
-                              critic_warmup=args.critic_warmup, temperature=args.temperature, lam=args.lam,
-                              reward="subgoal", norm_adv=True, minibatch_turns=64, critic_lr=1e-3,
+                              critic_warmup=args.critic_warmup, critic_fit=args.critic_fit,
+                              temperature=args.temperature, lam=args.lam, reward=args.reward, norm_adv=True, minibatch_turns=64, critic_lr=1e-3,
                               max_new_tokens=args.max_new_tokens, record=False)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

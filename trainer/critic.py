@@ -54,11 +54,10 @@ class Critic(torch.nn.Module):
     def fit_head(self, states: torch.Tensor, targets: torch.Tensor, ridge: float) -> None:
         """Set the head to the ridge least-squares fit of ``targets`` on ``states`` (one row per turn).
 
-        The backbone's states share a large common component and differ between turns by about a tenth of
-        it, so gradient steps on the head from zero fit them slowly: at the high level, 55 AdamW steps at
-        1e-3 explained about 1 % of a fresh rollout's return, while this fit on the same rollout explains
-        about 60-78 % (docs/results.md). The penalty acts on standardised states, so it does not depend on
-        their scale; the solution is folded back into the head's weight and bias."""
+        The backbone's states share a large common component and differ little between turns, so gradient
+        steps on a head that starts at zero fit them slowly, where one solve fits them at once (docs/results.md,
+        "A least-squares critic at the high level"). The penalty acts on standardised states, so it does not
+        depend on their scale; the solution is folded back into the head's weight and bias."""
         x, y = states.double(), targets.double()
         mean, std = x.mean(0), x.std(0) + 1e-6
         z = (x - mean) / std
