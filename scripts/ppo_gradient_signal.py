@@ -76,7 +76,8 @@ def main() -> None:
     cfg = dataclasses.replace(PPOConfig(), model=args.model, out=args.out, suite=args.suite, envs=2,
                               episodes_per_iteration=args.episodes, train_episodes=args.train_episodes,
                               critic_warmup=args.critic_warmup, critic_fit=args.critic_fit,
-                              temperature=args.temperature, lam=args.lam, reward=args.reward, norm_adv=True, minibatch_turns=64, critic_lr=1e-3,
+                              temperature=args.temperature, lam=args.lam, reward=args.reward, norm_adv=True,
+                              minibatch_turns=64, critic_lr=1e-3,
                               max_new_tokens=args.max_new_tokens, record=False)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -4,8 +4,9 @@ actor is, with a scalar head on the hidden state of the last prompt position.
 The paper's value function sees the state input alone (observation, instruction, interaction history),
 never the response, so one forward over the turn's prompt gives V(x_t). The head starts at zero output
 (zero weights and bias) so the critic's first estimates do not depend on a random head; the critic
-warm-up fits it before the actor moves, by gradient steps or (`--critic-fit`) first by least squares. Saved as the backbone's `save_pretrained` folder plus
-`value_head.safetensors`, so the backbone part opens with plain transformers.
+warm-up fits it before the actor moves, by gradient steps or (`--critic-fit`) first by least squares.
+Saved as the backbone's `save_pretrained` folder plus `value_head.safetensors`, so the backbone part
+opens with plain transformers.
 """
 from __future__ import annotations
 
