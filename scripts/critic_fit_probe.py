@@ -27,9 +27,10 @@ import torch
 
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
 from agent_node.policy import SamplingOptions
+from trainer.advantages import turn_level_gae
 from trainer.critic import Critic
 from trainer.data_parallel import init_processes
-from trainer.ppo import PPOConfig, episode_specs, experiences, sim_nodes
+from trainer.ppo import PPOConfig, episode_specs, sim_nodes
 from trainer.rollout import collect, environments
 
 
@@ -81,21 +82,22 @@ def main() -> None:
     actor = HFPolicy(HFPolicyConfig(model=cfg.model, device=procs.device))
     actor.model.eval()
     critic = Critic(Path(cfg.model), device=procs.device)
-    torch.nn.init.zeros_(critic.head.weight)   # the targets are those under a zero head, whatever the folder
-    torch.nn.init.zeros_(critic.head.bias)
     sampling = SamplingOptions(max_new_tokens=cfg.max_new_tokens, temperature=cfg.temperature, top_p=cfg.top_p)
     rollouts = []   # per rollout: (layout of each turn, state, target)
     with environments(sim_nodes(cfg), ["/probe0", "/probe1"], workdir=out / "graphs", node_name="critic_probe") as envs:
         for iteration in range(args.rollouts):
             episodes = collect(actor, envs, episode_specs(cfg, iteration, procs),
                                dataclasses.replace(sampling, seed=cfg.seed * 100_003 + iteration), cfg.turn_timeout_s)
-            batch = experiences(episodes, critic, cfg)
+            turns = [t for ep in episodes for t in ep.turns]
             with torch.no_grad():
-                states = torch.stack([critic.states(critic.build_inputs(e.prompt))[0] for e in batch]).float()
+                states = torch.stack([critic.states(critic.build_inputs(t.prompt))[0] for t in turns]).float()
+            # What the first update regresses V(x_t) on: turn-level GAE under a zero head (V(x_{T+1}) = 0).
+            targets = [g for ep in episodes
+                       for g in turn_level_gae([t.reward for t in ep.turns], [0.0] * len(ep.turns), cfg.gamma, cfg.lam)]
             layouts = [ep.index for ep in episodes for _ in ep.turns]
-            rollouts.append((layouts, states, torch.stack([e.returns[0] for e in batch]).float()))
+            rollouts.append((layouts, states, torch.tensor(targets)))
             print(f"[probe] rollout {iteration}: success {sum(ep.success for ep in episodes) / len(episodes):.3f}, "
-                  f"{len(batch)} turns", flush=True)
+                  f"{len(turns)} turns", flush=True)
     layouts, states, targets = rollouts[0]
     means = {layout: targets[[i for i, l in enumerate(layouts) if l == layout]].mean() for layout in set(layouts)}
     critic.fit_head(states, targets, args.ridge)
