@@ -72,6 +72,7 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
                                   "target_kl": args.target_kl, "norm_adv": args.norm_adv,
                                   "minibatch_turns": args.minibatch_turns, "update_epochs": args.update_epochs,
                                   "value_clip": args.value_clip, "critic_warmup": args.critic_warmup,
+                                  "critic_fit": args.critic_fit,
                                   "image_size": args.image_size,
                                   "max_new_tokens": max_new_tokens, "seed": seed,
                                   # a checkpoint every iteration (the default): a run stopped early leaves an actor
@@ -136,6 +137,9 @@ def main() -> None:
                    help="PPO: value-loss clip range around the rollout's values, 0 = off (the paper's by default)")
     p.add_argument("--critic-warmup", type=int, default=PPOConfig.critic_warmup,
                    help="PPO: critic-only passes over the first rollout (the paper's by default)")
+    p.add_argument("--critic-fit", type=float, default=PPOConfig.critic_fit,
+                   help="PPO: set the value head to a ridge least-squares fit of the first rollout's targets with "
+                   "this penalty before the warm-up (0 = off, the paper's)")
     p.add_argument("--reward", default="all", choices=sorted(REWARDS), help="PPO reward components (outcome = "
                    "success only)")
     p.add_argument("--size", default="xs", help="tiny model size")
