@@ -35,14 +35,15 @@ def demonstrations(level: str, args, out: Path) -> tuple[Path, int]:
 
 
 def evaluate_both(model: str, level: str, args, max_new_tokens: int, work: Path) -> dict:
-    """Success on the demonstrated training episodes and on held-out evaluation episodes."""
+    """Success on the demonstrated training episodes and on held-out evaluation episodes; each split's
+    episodes.jsonl is kept beside its logs, so EPL-only and EPL+RL can be compared layout by layout."""
     from trainer.evaluate import evaluate
 
     out = {}
     for split, episodes in (("train", min(args.demos, args.episodes)), ("eval", args.episodes)):
         result = evaluate(model, level, ["base"], episodes, args.image_size, namespace=f"/learn_eval_{split}",
                           max_new_tokens=max_new_tokens, split=split, progress=lambda _: None,
-                          workdir=work / f"eval_{split}")
+                          workdir=work / f"eval_{split}", out=work / f"eval_{split}")
         out[split] = result["subsets"]["base"] | {"wall_s": result["wall_s"]}
     return out
 
