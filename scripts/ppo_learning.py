@@ -73,7 +73,7 @@ def cell(level: str, seed: int, bag: Path, max_new_tokens: int, args, out: Path)
                                   "target_kl": args.target_kl, "norm_adv": args.norm_adv,
                                   "minibatch_turns": args.minibatch_turns, "update_epochs": args.update_epochs,
                                   "value_clip": args.value_clip, "critic_warmup": args.critic_warmup,
-                                  "critic_fit": args.critic_fit,
+                                  "critic_fit": args.critic_fit, "drop_settled": args.drop_settled,
                                   "image_size": args.image_size,
                                   "max_new_tokens": max_new_tokens, "seed": seed,
                                   # a checkpoint every iteration (the default): a run stopped early leaves an actor
@@ -141,6 +141,8 @@ def main() -> None:
     p.add_argument("--critic-fit", type=float, default=PPOConfig.critic_fit,
                    help="PPO: set the value head to a ridge least-squares fit of the first rollout's targets with "
                    "this penalty before the warm-up (0 = off, the paper's)")
+    p.add_argument("--drop-settled", action="store_true", help="PPO: update only on the layouts whose episodes "
+                   "in the rollout ended differently (DAPO's dynamic sampling filter)")
     p.add_argument("--reward", default="all", choices=sorted(REWARDS), help="PPO reward components (outcome = "
                    "success only)")
     p.add_argument("--size", default="xs", help="tiny model size")

@@ -93,6 +93,10 @@ class PPOConfig:
     critic_fit: float = field(default=0.0, metadata={
         "help": "before the warm-up, set the value head to a ridge least-squares fit of the initial rollout's "
                 "value targets, with this penalty on standardised states (0 = off, the paper)"})
+    drop_settled: bool = field(default=False, metadata={
+        "help": "update only on the episodes of layouts whose rollout episodes earned different task returns "
+                "(success + subgoal terms), as DAPO's dynamic sampling does; the others grade no choice of the "
+                "policy. Needs a training set played several times a rollout (off = the paper)"})
     temperature: float = field(default=1.0, metadata={"help": "rollout sampling temperature (evaluation is greedy)"})
     top_p: float = field(default=1.0, metadata={"help": "rollout nucleus mass"})
     max_new_tokens: int = field(default=512, metadata={"help": "response length limit per turn"})
@@ -194,6 +198,20 @@ def explained_variance(batch: Sequence[Experience], procs: Processes) -> float:
                                    residual.sum().item(), (residual ** 2).sum().item())
     var_returns = r2 / n - (r / n) ** 2
     return 1.0 - (d2 / n - (d / n) ** 2) / var_returns if var_returns > 0 else math.nan
+
+
+def varied_layouts(episodes: Sequence[EpisodeRecord], procs: Processes) -> set[tuple[str, int]]:
+    """The layouts whose rollout episodes, all processes together, ended with more than one task return
+    (the success and subgoal terms, undiscounted). Where every episode of a layout ended alike, a critic
+    that knows the layout leaves only noise in their advantages, and one that does not leaves the layout's
+    offset from the batch, and at the high level most of the return's variance lies between layouts
+    (docs/results.md, "Only the layouts that vary")."""
+    returns: dict[tuple[str, int], set[float]] = {}
+    for share in procs.gather([(ep.subset, ep.index, sum(t.reward_terms[0] + t.reward_terms[1] for t in ep.turns))
+                               for ep in episodes]):
+        for subset, index, value in share:
+            returns.setdefault((subset, index), set()).add(round(value, 6))
+    return {layout for layout, seen in returns.items() if len(seen) > 1}
 
 
 def critic_values(critic: Critic, exp: Experience, gae: str) -> torch.Tensor:
@@ -301,6 +319,13 @@ def update(iteration: int, episodes: Sequence[EpisodeRecord], actor: HFPolicy, c
             losses += [{"value_loss": update_critic(critic, critic_opt, mb, cfg, procs)}
                        for mb in minibatches(batch, cfg.minibatch_turns, rng, procs)]
         return losses
+    if cfg.drop_settled:
+        varied = varied_layouts(episodes, procs)
+        batch = [e for e, layout in zip(batch, [(ep.subset, ep.index) for ep in episodes for _ in ep.turns])
+                 if layout in varied]
+    losses[0]["update_turns"] = procs.all_sum(float(len(batch)))[0]
+    if not losses[0]["update_turns"]:
+        return losses
     if cfg.norm_adv:
         batch = whiten_advantages(batch, procs)
     actor.model.train()
@@ -330,7 +355,8 @@ def iteration_metrics(iteration: int, episodes: Sequence[EpisodeRecord], losses:
            "parse_ok": mean([t.parse_ok for t in turns]),
            "turns_per_s": len(turns) / rollout_s if rollout_s > 0 else math.nan,
            "rollout_s": round(rollout_s, 3), "update_s": round(update_s, 3)}
-    for key in ("policy_loss", "value_loss", "entropy", "clip_fraction", "approx_kl", "explained_variance"):
+    for key in ("policy_loss", "value_loss", "entropy", "clip_fraction", "approx_kl", "explained_variance",
+                "update_turns"):
         row[key] = mean([m[key] for m in losses if key in m])
     row["actor_steps"] = sum(1 for m in losses if m.get("kl_stop") == 0.0)
     return row
@@ -416,6 +442,9 @@ def train(cfg: PPOConfig) -> list[dict]:
     procs = init_processes()
     out = Path(cfg.out)
     checkpoint = out / "checkpoint"
+    if cfg.drop_settled and not 0 < cfg.train_episodes < (cfg.episodes_per_iteration or cfg.envs * procs.world):
+        raise InputError("--drop-settled compares the episodes of a layout within one rollout: set --train-episodes "
+                         "to fewer layouts than --episodes-per-iteration plays")
     if cfg.resume and not (checkpoint / "trainer_state.pt").exists():
         raise FileNotFoundError(f"--resume: no checkpoint in {checkpoint}")
     if procs.main:

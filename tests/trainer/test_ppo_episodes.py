@@ -2,8 +2,11 @@
 per-episode log of what each one earned."""
 import json
 
+import pytest
+
+from era_ros.cli.errors import InputError
 from trainer.data_parallel import Processes
-from trainer.ppo import PPOConfig, append_episodes, episode_specs
+from trainer.ppo import PPOConfig, append_episodes, episode_specs, train, varied_layouts
 from trainer.rollout import EpisodeRecord, TurnRecord
 
 ONE = Processes(rank=0, world=1, device="cpu", use_cuda=False)
@@ -50,3 +53,20 @@ def test_each_rollout_episode_is_a_line_and_a_resumed_iteration_replaces_its_lin
     assert lines[0]["return"] == 1.5 and lines[0]["reward_terms"] == [1.0, 1.0, -0.5]
     append_episodes(log, 1, [played(6, [(0.0, 0.0, 0.0)], False)])   # iteration 1 again, after a resume
     assert [json.loads(line)["index"] for line in log.read_text().splitlines()] == [3, 4, 6]
+
+
+def test_a_layout_varies_when_its_episodes_earned_different_task_returns():
+    """Success and subgoal terms count, the behaviour term does not, and a layout played once is settled."""
+    episodes = [played(0, [(0.0, 1.0, -0.5), (1.0, 0.0, 0.0)], True), played(0, [(0.0, 1.0, 0.0)], False),
+                played(1, [(0.0, 0.0, -0.5)], False), played(1, [(0.0, 0.0, 0.0)], False),
+                played(2, [(1.0, 0.0, 0.0)], True)]
+    assert varied_layouts(episodes, ONE) == {("base", 0)}
+
+
+@pytest.mark.parametrize("train_episodes, per_iteration", [(0, 8), (8, 8)])
+def test_drop_settled_is_refused_when_no_layout_is_played_twice(tmp_path, train_episodes, per_iteration):
+    cfg = PPOConfig(model=str(tmp_path / "none"), out=str(tmp_path / "run"), drop_settled=True,
+                    train_episodes=train_episodes, episodes_per_iteration=per_iteration)
+    with pytest.raises(InputError, match="--drop-settled"):
+        train(cfg)
+    assert not (tmp_path / "run").exists()

@@ -1,5 +1,6 @@
 """The PPO objectives against a direct evaluation of the seed's formulas, and a few updates on the real
 tiny policy that move probability towards the response with the higher advantage."""
+import dataclasses
 import math
 import os
 import random
@@ -248,7 +249,8 @@ def episode(policy):
 
 
 def run_update(folder, episode, iteration, **cfg):
-    """trainer.ppo.update on a fresh actor and critic from ``folder``: (losses, actor moved, critic moved)."""
+    """trainer.ppo.update on a fresh actor and critic from ``folder`` over one episode or a list of them:
+    (losses, actor moved, critic moved)."""
     from agent_node.hf_backend import HFPolicy, HFPolicyConfig
     from trainer.critic import Critic
     from trainer.data_parallel import Processes
@@ -258,7 +260,8 @@ def run_update(folder, episode, iteration, **cfg):
     actor_params = [p for p in actor.model.parameters() if p.requires_grad]
     critic_params = [p for p in critic.parameters() if p.requires_grad]
     before = [p.detach().clone() for p in actor_params + critic_params]
-    losses = update(iteration, [episode], actor, critic, None, torch.optim.AdamW(actor_params, lr=1e-3),
+    episodes = episode if isinstance(episode, list) else [episode]
+    losses = update(iteration, episodes, actor, critic, None, torch.optim.AdamW(actor_params, lr=1e-3),
                     torch.optim.AdamW(critic_params, lr=1e-3), PPOConfig(minibatch_turns=2, temperature=1.0, **cfg),
                     random.Random(0), Processes(0, 1, "cpu", False))
     moved = [not torch.equal(a, b) for a, b in zip(before, actor_params + critic_params)]
@@ -308,6 +311,19 @@ def test_every_epoch_reuses_the_advantages_scored_before_the_first_step(folder, 
     monkeypatch.setattr(trainer.ppo, "experiences", lambda *a: scored.append(1) or real(*a))
     losses, actor_moved, _ = run_update(folder, episode, 1, update_epochs=3)
     assert actor_moved and len(losses) == 1 + 3 * 2 and len(scored) == 1
+
+
+def test_drop_settled_updates_only_on_a_layout_whose_episodes_ended_differently(folder, episode):
+    """Two plays of a layout with the same task return teach nothing and move neither model; one that
+    reached a subgoal the other missed makes all six turns the batch (behaviour terms do not count)."""
+    behaved = dataclasses.replace(episode, turns=[dataclasses.replace(t, reward_terms=(0.0, 0.0, -0.5))
+                                                  for t in episode.turns])
+    losses, actor_moved, critic_moved = run_update(folder, [episode, behaved], 1, drop_settled=True)
+    assert losses[0]["update_turns"] == 0 and len(losses) == 1 and not actor_moved and not critic_moved
+    reached = dataclasses.replace(behaved, turns=[dataclasses.replace(behaved.turns[0], reward_terms=(0.0, 1.0, 0.0)),
+                                                  *behaved.turns[1:]])
+    losses, actor_moved, critic_moved = run_update(folder, [episode, reached], 1, drop_settled=True)
+    assert losses[0]["update_turns"] == 6 and actor_moved and critic_moved
 
 
 def test_explained_variance_by_hand():
