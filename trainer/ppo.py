@@ -95,8 +95,8 @@ class PPOConfig:
                 "value targets, with this penalty on standardised states (0 = off, the paper)"})
     drop_settled: bool = field(default=False, metadata={
         "help": "update only on the episodes of layouts whose rollout episodes earned different task returns "
-                "(success + subgoal terms), as DAPO's dynamic sampling does; the others grade no choice of the "
-                "policy. Needs a training set played several times a rollout (off = the paper)"})
+                "(success + subgoal terms), as DAPO's dynamic sampling does. Needs a training set played several "
+                "times a rollout (off = the paper; at the high level it made the policy fall: docs/results.md)"})
     temperature: float = field(default=1.0, metadata={"help": "rollout sampling temperature (evaluation is greedy)"})
     top_p: float = field(default=1.0, metadata={"help": "rollout nucleus mass"})
     max_new_tokens: int = field(default=512, metadata={"help": "response length limit per turn"})
@@ -202,10 +202,10 @@ def explained_variance(batch: Sequence[Experience], procs: Processes) -> float:
 
 def varied_layouts(episodes: Sequence[EpisodeRecord], procs: Processes) -> set[tuple[str, int]]:
     """The layouts whose rollout episodes, all processes together, ended with more than one task return
-    (the success and subgoal terms, undiscounted). Where every episode of a layout ended alike, a critic
-    that knows the layout leaves only noise in their advantages, and one that does not leaves the layout's
-    offset from the batch, and at the high level most of the return's variance lies between layouts
-    (docs/results.md, "Only the layouts that vary")."""
+    (the success and subgoal terms, undiscounted). The filter's premise: where every episode of a layout
+    ended alike, no sampled choice changed the outcome, so its advantages are the critic's residuals or the
+    layout's offset. At the high level the premise did not hold up: steps without those layouts moved
+    them (docs/results.md, "Only the layouts that vary")."""
     returns: dict[tuple[str, int], set[float]] = {}
     for share in procs.gather([(ep.subset, ep.index, sum(t.reward_terms[0] + t.reward_terms[1] for t in ep.turns))
                                for ep in episodes]):
