@@ -1,9 +1,11 @@
-"""Hugging Face backend: any Qwen2.5-VL checkpoint folder, the tiny default and Qwen2.5-VL-3B alike.
+"""Hugging Face backend: any folder that `AutoModelForImageTextToText` + `AutoProcessor` open, Qwen2.5-VL
+(the paper's; the tiny default and Qwen2.5-VL-3B alike), SmolVLM / Idefics3 (the pretrained default) and
+LLaVA.
 
-One code path for both, so what is tested on the tiny model on a CPU is what runs on a GPU with the
-real model: the folder's own chat template, image processor and tokenizer, the same decode and the same
-log-probs. Only stock transformers classes load a folder, so the folders this backend writes open in a
-user's own script with `AutoProcessor` and `AutoModelForImageTextToText`.
+One code path for all, so what is tested on the tiny models on a CPU is what runs on a GPU with a real
+one: the folder's own chat template, image processor and tokenizer, the same decode and the same
+log-probs; what differs between families is in agent_node.families. Only stock transformers classes load
+a folder, so the folders this backend writes open in a user's own script with the same Auto classes.
 """
 from __future__ import annotations
 
@@ -15,16 +17,18 @@ from pathlib import Path
 
 import PIL.Image  # noqa: F401  (Pillow: the only image backend without torchvision; fail here, clearly)
 import torch
-from transformers import AutoTokenizer, BatchFeature, GenerationConfig, PaddleOCRVLProcessor
-from transformers import Qwen2_5_VLForConditionalGeneration
+from transformers import (AutoModelForImageTextToText, AutoProcessor, AutoTokenizer, BatchFeature, GenerationConfig,
+                          PaddleOCRVLProcessor)
 
+from agent_node.families import QWEN, family_of
 from agent_node.policy import Generation, Policy, Prompt, SamplingOptions, sampling_logprobs
 from era_ros.agent_framework.response import SPECIAL_TOKENS as ERA_TOKENS
-from era_ros.cli.errors import InputError
+from era_ros.errors import InputError
 
 DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "float16": torch.float16}
-IMAGE_TOKEN = "<|image_pad|>"   # Qwen2.5-VL's image placeholder
-VISION_TOKENS = (IMAGE_TOKEN, "<|video_pad|>", "<|vision_start|>", "<|vision_end|>")   # never in a response
+IMAGE_TOKEN = QWEN.vision_tokens[0]   # Qwen2.5-VL's image placeholder
+# A batch's per-token inputs, which a response appended to a prompt extends; every other input is per image.
+TOKEN_INPUTS = ("input_ids", "attention_mask", "mm_token_type_ids", "token_type_ids")
 
 
 def load_processor(folder: str | Path) -> PaddleOCRVLProcessor:
@@ -44,8 +48,8 @@ def load_processor(folder: str | Path) -> PaddleOCRVLProcessor:
 @dataclass
 class HFPolicyConfig:
     model: str = field(default="", metadata={
-        "help": "Qwen2.5-VL checkpoint folder (save_pretrained layout), e.g. one made by `era model init` "
-                "or a local copy of Qwen2.5-VL-3B-Instruct; nothing is downloaded"})
+        "help": "VLM checkpoint folder (save_pretrained layout): one made by `era model init`, or a local copy of "
+                "Qwen2.5-VL-3B-Instruct, a SmolVLM or a LLaVA checkpoint; nothing is downloaded"})
     device: str = field(default="auto", metadata={"help": "torch device: cpu, cuda, cuda:1, ... (auto: cuda if "
                                                           "available, else cpu)"})
     dtype: str = field(default="auto", metadata={
@@ -95,17 +99,18 @@ def check_checkpoint(folder: str | Path) -> None:
 class HFPolicy(Policy):
     def __init__(self, cfg: HFPolicyConfig):
         if not cfg.model or not Path(cfg.model).is_dir():
-            raise FileNotFoundError(f"model folder {cfg.model!r} not found (create one with `era model init DIR`)")
+            raise CheckpointError(f"model folder {cfg.model!r} not found (create one with `era model init DIR`)")
         check_checkpoint(cfg.model)
         self.cfg = cfg
+        self.family = family_of(cfg.model)
         self.device = torch.device(("cuda" if torch.cuda.is_available() else "cpu") if cfg.device == "auto"
                                    else cfg.device)
         if self.device.type == "cpu":
             # Denormal floats (random-init and early-training weights) slow CPU matmuls badly (docs/models.md).
             torch.set_flush_denormal(True)
         dtype = DTYPES[cfg.dtype] if cfg.dtype != "auto" else (torch.float32 if self.device.type == "cpu" else "auto")
-        self.processor = load_processor(cfg.model)
-        self.model = Qwen2_5_VLForConditionalGeneration.from_pretrained(
+        self.processor = load_processor(cfg.model) if self.family is QWEN else AutoProcessor.from_pretrained(cfg.model)
+        self.model = AutoModelForImageTextToText.from_pretrained(
             cfg.model, dtype=dtype, attn_implementation=cfg.attn_implementation).to(self.device).eval()
         if cfg.add_era_tokens:
             self._ensure_era_tokens()
@@ -114,7 +119,7 @@ class HFPolicy(Policy):
         self.eos_ids = self._eos_ids()
         # A response holding an image placeholder cannot be fed back (the processor would look for an image
         # for it), so a barely trained model must never sample one: generation and re-scoring drop them.
-        self.suppressed = [i for i in self.tokenizer.convert_tokens_to_ids(VISION_TOKENS)
+        self.suppressed = [i for i in self.tokenizer.convert_tokens_to_ids(list(self.family.vision_tokens))
                            if i is not None and i != self.tokenizer.unk_token_id]
 
     @property
@@ -135,17 +140,24 @@ class HFPolicy(Policy):
         eos = self.tokenizer.eos_token_id if eos is None else eos
         return [eos] if isinstance(eos, int) else list(eos)
 
+    def vision_parameters(self) -> list[torch.nn.Parameter]:
+        """The vision encoder's and the projector's parameters (each once: Qwen2.5-VL's merger is inside
+        its encoder)."""
+        seen = {id(p): p for module in (self.family.encoder(self.model), self.family.projector(self.model))
+                for p in module.parameters()}
+        return list(seen.values())
+
     def freeze_vision(self, train_merger: bool = False) -> int:
         """Stop gradients into the vision tower; returns how many parameters were frozen.
 
-        train_merger keeps the patch merger (the vision-to-text projector) trainable.
+        train_merger keeps the projector (Qwen2.5-VL's patch merger, Idefics3's connector) trainable.
         """
+        keep = {id(p) for p in self.family.projector(self.model).parameters()} if train_merger else set()
         frozen = 0
-        for name, p in self.model.model.visual.named_parameters():
-            if train_merger and name.startswith("merger."):
-                continue
-            p.requires_grad_(False)
-            frozen += p.numel()
+        for p in self.vision_parameters():
+            if id(p) not in keep:
+                p.requires_grad_(False)
+                frozen += p.numel()
         return frozen
 
     def _chat_text(self, prompt: Prompt) -> str:
@@ -157,15 +169,15 @@ class HFPolicy(Policy):
     def build_inputs(self, prompt: Prompt, response_ids: Sequence[int] = ()) -> BatchFeature:
         """A prompt without an image (text-only prior data such as OpenO1-SFT) gets the same layout minus
         the image block."""
-        images = {"images": [prompt.image]} if prompt.image is not None else {}
+        images = {"images": self.family.batch_images([prompt.image])} if prompt.image is not None else {}
         inputs = self.processor(text=[self._chat_text(prompt)], return_tensors="pt", **images)
         if len(response_ids):
             response = torch.as_tensor(list(response_ids), dtype=inputs["input_ids"].dtype)[None]
             inputs["input_ids"] = torch.cat([inputs["input_ids"], response], dim=1)
             inputs["attention_mask"] = torch.cat([inputs["attention_mask"], torch.ones_like(response)], dim=1)
-            if "mm_token_type_ids" in inputs:  # text positions, needed for the 3-D rotary positions
-                inputs["mm_token_type_ids"] = torch.cat(
-                    [inputs["mm_token_type_ids"], torch.zeros_like(response)], dim=1)
+            for key in TOKEN_INPUTS[2:]:   # text positions (Qwen2.5-VL's 3-D rotary positions need them)
+                if key in inputs:
+                    inputs[key] = torch.cat([inputs[key], torch.zeros_like(response)], dim=1)
         return inputs.to(self.device)
 
     def build_batch_inputs(self, prompts: Sequence[Prompt]) -> BatchFeature:
@@ -174,7 +186,7 @@ class HFPolicy(Policy):
         with_image = {p.image is not None for p in prompts}
         if len(with_image) != 1:
             raise ValueError("a batch mixes prompts with and without an image")
-        images = {"images": [p.image for p in prompts]} if with_image == {True} else {}
+        images = {"images": self.family.batch_images([p.image for p in prompts])} if with_image == {True} else {}
         tokenizer = self.tokenizer
         side, tokenizer.padding_side = tokenizer.padding_side, "left"
         try:

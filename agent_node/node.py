@@ -1,139 +1,23 @@
-"""The agent node: answers every observation of its namespace with the VLM's parsed action.
+"""`era-agent-node`: the agent node (agent_node.ros_node) as a `ros2 run`-style executable.
 
-A thin shell over agent_node.agent.Agent. An unusable output is published anyway (parse_ok false, with
-the reason) so the driver answers with feedback and the reward node penalises it; the node keeps going.
-Without `policy.model` it uses the embedded tiny default, created once under ERA_HOME.
+This module imports nothing heavy, so that a stop signal arriving while torch and transformers load (they
+take seconds) ends the program quietly, as it would end the running node.
 """
 from __future__ import annotations
 
+import sys
+
 from era_ros.graph.early_stop import stop_quietly_until_running
-
-stop_quietly_until_running("era-agent-node")   # before the imports below, which take seconds
-
-import collections  # noqa: E402
-import os  # noqa: E402
-import sys  # noqa: E402
-from dataclasses import dataclass, field, replace  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
-from era_msgs.msg import AgentAction as AgentActionMsg  # noqa: E402
-from era_msgs.msg import Observation as ObservationMsg  # noqa: E402
-from era_msgs.msg import TaskInfo as TaskInfoMsg  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from std_msgs.msg import Header  # noqa: E402
-
-from agent_node.agent import Agent  # noqa: E402
-from agent_node.hf_backend import HFPolicy, HFPolicyConfig  # noqa: E402
-from agent_node.policy import SamplingOptions  # noqa: E402
-from era_ros.agent_framework.context import ContextConfig  # noqa: E402
-from era_ros.contract import convert, topics  # noqa: E402
-from era_ros.contract.messages import KIND_NONE  # noqa: E402
-from era_ros.graph.action_resend import RESEND_S, ActionResender  # noqa: E402
-from era_ros.graph.node_runtime import declare_config, run_node  # noqa: E402
-
-
-KEEP_TASKS = 16
-
-
-def era_home() -> Path:
-    return Path(os.environ.get("ERA_HOME", Path.home() / ".cache" / "era"))
-
-
-def default_model_dir(size: str) -> Path:
-    """The embedded default model, built offline on first use (seconds) and reused afterwards."""
-    from agent_node.tiny_model import init_tiny_model
-
-    path = era_home() / "models" / f"tiny-{size}"
-    if not (path / "config.json").exists():
-        init_tiny_model(path, size=size)
-    return path
-
-
-@dataclass
-class AgentNodeConfig:
-    """The node's parameters nest the cores' own configs: ``-p policy.model:=DIR``,
-    ``-p sampling.temperature:=0.7``, ``-p context.history_steps:=none`` (the full history)."""
-
-    policy: HFPolicyConfig = field(default_factory=HFPolicyConfig, metadata={
-        "help": "the VLM backend; an empty policy.model means the embedded tiny default"})
-    tiny_size: str = field(default="s", metadata={"help": "size preset of the embedded default (xs, s, m)"})
-    sampling: SamplingOptions = field(default_factory=SamplingOptions, metadata={
-        "help": "decoding of each turn's response; greedy by default"})
-    context: ContextConfig = field(default_factory=ContextConfig, metadata={
-        "help": "what of the past enters interaction_history; ERA's self-summarization by default"})
-    action_resend_s: float = field(default=RESEND_S, metadata={
-        "help": "send a turn's action again after this many seconds without the next observation (a lost "
-                "message must not stall the episode); 0: never"})
-
-
-class AgentNode(Node):
-    def __init__(self):
-        super().__init__("agent_node")
-        cfg = declare_config(self, AgentNodeConfig)
-        model = cfg.policy.model or str(default_model_dir(cfg.tiny_size))
-        self.policy = HFPolicy(replace(cfg.policy, model=model))
-        self.agent = Agent(self.policy, cfg.context, cfg.sampling)
-        self.tasks: dict[str, object] = {}
-        self.waiting: dict[str, list[ObservationMsg]] = {}
-        self.answered: collections.deque = collections.deque(maxlen=64)
-        self.create_subscription(TaskInfoMsg, topics.TASK_INFO, self.on_task, topics.READER_QOS[topics.TASK_INFO])
-        self.create_subscription(ObservationMsg, topics.OBSERVATION, self.on_observation,
-                                 topics.READER_QOS[topics.OBSERVATION])
-        self.diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.QOS[topics.DIAGNOSTICS])
-        # Last: clients take a publisher on `action` to mean the actor is ready to be sent observations.
-        self.pub = ActionResender(self, self.create_publisher(topics.message_types()[topics.ACTION], topics.ACTION,
-                                                             topics.QOS[topics.ACTION]), cfg.action_resend_s)
-        self.get_logger().info(f"policy loaded from {model}")
-
-    def on_task(self, msg: TaskInfoMsg) -> None:
-        self.tasks[msg.episode_id] = convert.msg_to_task_info(msg)
-        while len(self.tasks) > KEEP_TASKS:  # a replay can queue observations of earlier episodes
-            self.tasks.pop(next(iter(self.tasks)))
-        for obs in self.waiting.pop(msg.episode_id, []):
-            self.on_observation(obs)
-
-    def on_observation(self, msg: ObservationMsg) -> None:
-        self.pub.observed(msg.episode_id, msg.step)
-        if msg.done or (msg.episode_id, msg.step) in self.answered:
-            return
-        task = self.tasks.get(msg.episode_id)
-        if task is None:  # the latched task info can arrive after the first observation
-            self.waiting.setdefault(msg.episode_id, []).append(msg)
-            return
-        try:
-            obs = convert.msg_to_observation(msg)
-        except convert.ConversionError as exc:   # a driver's bug: say so, answer, stay up for the next turn
-            self.get_logger().error(f"{msg.episode_id}/{msg.step}: unusable observation: {exc}")
-            self.answered.append((msg.episode_id, msg.step))
-            self.pub.publish(AgentActionMsg(episode_id=msg.episode_id, step=msg.step, kind=KIND_NONE, skill_id=-1,
-                                            parse_ok=False, parse_error=f"unusable observation: {exc}"))
-            self.publish_diagnostics(msg, DiagnosticStatus.ERROR, f"unusable observation: {exc}")
-            return
-        if self.agent.task is not task:
-            self.agent.start(task)
-        turn = self.agent.act(obs)
-        self.answered.append((msg.episode_id, msg.step))
-        self.pub.publish(convert.action_to_msg(turn.action, self.get_clock().now().to_msg()))
-        g = turn.generation
-        status = "ok" if turn.action.parse_ok else f"unusable ({turn.action.parse_error})"
-        self.get_logger().info(f"{msg.episode_id}/{msg.step}: {len(g.token_ids)} tokens in {g.seconds:.2f} s, "
-                               f"prompt {g.prompt_tokens} tokens, action {status}")
-        self.publish_diagnostics(msg, DiagnosticStatus.OK if turn.action.parse_ok else DiagnosticStatus.WARN,
-                                 f"action {status}", prompt_tokens=g.prompt_tokens,
-                                 response_tokens=len(g.token_ids), generate_s=f"{g.seconds:.4f}")
-
-    def publish_diagnostics(self, msg: ObservationMsg, level: bytes, message: str, **figures) -> None:
-        """One status per turn, keyed by episode and step, so a harness can count each turn's input tokens
-        and any ROS diagnostics viewer shows the agent's health."""
-        values = {"episode_id": msg.episode_id, "step": msg.step, "prompt_tokens": 0, **figures}
-        status = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(), message=message,
-                                  values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        self.diagnostics.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
+from era_ros.offline import stay_offline
 
 
 def main(args=None):
-    return run_node(AgentNode, args, "era-agent-node", __doc__)
+    stop_quietly_until_running("era-agent-node")   # before the imports below
+    stay_offline()
+    from agent_node import ros_node
+    from era_ros.graph.node_runtime import run_node
+
+    return run_node(ros_node.AgentNode, args, "era-agent-node", ros_node.__doc__)
 
 
 if __name__ == "__main__":

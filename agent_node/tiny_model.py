@@ -11,6 +11,11 @@ an action can contain (0..120) is a single token and an action vector costs one 
 
 The folder holds only stock transformers classes (`PaddleOCRVLProcessor`, see `hf_backend.load_processor`),
 so a user's own script opens it with `AutoProcessor` and `AutoModelForImageTextToText`.
+
+`family` builds the same tiny sizes as the other VLM families the backend knows (agent_node.families): an
+Idefics3 (SmolVLM) folder and a LLaVA one, a Llama text model with a small vision encoder each, on the same
+tokenizer. They exist for the tests that every family loads, generates, re-scores, and trains under EPL and
+PPO; the embedded default stays Qwen2.5-VL-shaped.
 """
 from __future__ import annotations
 
@@ -24,11 +29,15 @@ import PIL.Image  # noqa: F401  (Pillow: the only image backend without torchvis
 import torch
 from tokenizers import Regex, Tokenizer, decoders, normalizers, pre_tokenizers, trainers
 from tokenizers.models import BPE
-from transformers import GenerationConfig, PaddleOCRVLProcessor, PreTrainedTokenizerFast, Qwen2_5_VLConfig
-from transformers import Qwen2_5_VLForConditionalGeneration
+from transformers import (CLIPVisionConfig, GenerationConfig, Idefics3Config, Idefics3ForConditionalGeneration,
+                          LlavaConfig, LlavaForConditionalGeneration, LlavaProcessor, PaddleOCRVLProcessor,
+                          PreTrainedTokenizerFast, Qwen2_5_VLConfig, Qwen2_5_VLForConditionalGeneration)
+from transformers.models.llava.image_processing_pil_llava import LlavaImageProcessorPil
 from transformers.models.qwen2_vl.image_processing_pil_qwen2_vl import Qwen2VLImageProcessorPil
 from transformers.utils.chat_template_utils import render_jinja_template
 
+from agent_node import smolvlm
+from agent_node.families import FAMILIES, IDEFICS3, LLAVA, QWEN
 from agent_node.hf_backend import IMAGE_TOKEN
 from era_ros.agent_framework import prompts
 from era_ros.contract.action_space import ALFRED_OBJECTS, ANGLE_RANGE, COLORS, POSITION_RANGE, SKILL_NAMES, Skill
@@ -105,6 +114,9 @@ class TinyModelConfig:
         "help": "images are resized to about image_size^2 pixels (a multiple of 28), which sets how many "
                 "image tokens a prompt holds"})
     seed: int = field(default=0, metadata={"help": "seed of the weight initialisation"})
+    family: str = field(default=QWEN.name, metadata={
+        "help": f"VLM family: {', '.join(FAMILIES)} (the embedded default is {QWEN.name}; the others are for the "
+                "family tests)"})
     vocab_size: int = field(default=2048, metadata={"help": "BPE vocabulary size, special tokens included"})
     corpus_samples: int = field(default=4000, metadata={
         "help": "synthetic prompt/response samples the tokenizer is trained on (corpus seed is fixed)"})
@@ -270,6 +282,50 @@ def model_config(cfg: TinyModelConfig, tokenizer: PreTrainedTokenizerFast) -> Qw
         tie_word_embeddings=True)
 
 
+PATCH = 14   # the vision patch of every tiny family: a 112 px image is 8 x 8 patches
+
+
+def llama_text_config(cfg: TinyModelConfig, tokenizer: PreTrainedTokenizerFast) -> dict:
+    size = SIZES[cfg.size]
+    ids = tokenizer.convert_tokens_to_ids
+    return {"model_type": "llama", "vocab_size": len(tokenizer), "hidden_size": size.hidden_size,
+            "intermediate_size": size.intermediate_size, "num_hidden_layers": size.num_layers,
+            "num_attention_heads": size.num_heads, "num_key_value_heads": size.num_kv_heads,
+            "max_position_embeddings": cfg.max_position_embeddings, "tie_word_embeddings": True,
+            "bos_token_id": None, "eos_token_id": ids(EOS), "pad_token_id": ids(PAD)}
+
+
+def vision_sizes(cfg: TinyModelConfig) -> dict:
+    size = SIZES[cfg.size]
+    return {"hidden_size": size.vision_hidden_size, "intermediate_size": size.vision_intermediate_size,
+            "num_hidden_layers": max(size.vision_depth, 2), "num_attention_heads": size.vision_heads,
+            "image_size": cfg.image_size, "patch_size": PATCH}
+
+
+def other_family(cfg: TinyModelConfig, tokenizer: PreTrainedTokenizerFast):
+    """(model, processor) of a tiny Idefics3 or LLaVA folder on the tiny tokenizer."""
+    if cfg.family == IDEFICS3.name:
+        tokenizer.add_special_tokens({"extra_special_tokens": list(smolvlm.IMAGE_TOKENS)},
+                                     replace_extra_special_tokens=False)
+        config = Idefics3Config(text_config=llama_text_config(cfg, tokenizer), vision_config=vision_sizes(cfg),
+                                scale_factor=smolvlm.SCALE_FACTOR, tie_word_embeddings=True,
+                                image_token_id=tokenizer.convert_tokens_to_ids("<image>"))
+        processor = smolvlm.build_processor(tokenizer, cfg.image_size, PATCH)
+        return Idefics3ForConditionalGeneration(config), processor
+    tokenizer.add_special_tokens({"extra_special_tokens": list(LLAVA.vision_tokens)},
+                                 replace_extra_special_tokens=False)
+    tokenizer.image_token = "<image>"   # the processor takes the placeholder the tokenizer names
+    config = LlavaConfig(text_config=llama_text_config(cfg, tokenizer), vision_config=CLIPVisionConfig(
+        **vision_sizes(cfg)).to_dict(), image_token_id=tokenizer.convert_tokens_to_ids("<image>"),
+        vision_feature_layer=-1, vision_feature_select_strategy="default", tie_word_embeddings=True)
+    side = {"shortest_edge": cfg.image_size}
+    image_processor = LlavaImageProcessorPil(size=side, crop_size={"height": cfg.image_size, "width": cfg.image_size})
+    processor = LlavaProcessor(image_processor=image_processor, tokenizer=tokenizer, patch_size=PATCH,
+                               vision_feature_select_strategy="default", num_additional_image_tokens=1,
+                               chat_template=smolvlm.CHAT_TEMPLATE, image_token="<image>")
+    return LlavaForConditionalGeneration(config), processor
+
+
 def build_processor(tokenizer: PreTrainedTokenizerFast, image_size: int) -> PaddleOCRVLProcessor:
     pixels = image_size * image_size
     image_processor = Qwen2VLImageProcessorPil(size={"shortest_edge": pixels, "longest_edge": pixels},
@@ -283,14 +339,21 @@ def init_tiny_model(out_dir: str | os.PathLike, size: str = "s", image_size: int
     cfg = TinyModelConfig(size=size, image_size=image_size, seed=seed, **overrides)
     if cfg.size not in SIZES:
         raise ValueError(f"unknown size {cfg.size!r}; choose one of {sorted(SIZES)}")
+    if cfg.family not in FAMILIES:
+        raise ValueError(f"unknown family {cfg.family!r}; choose one of {', '.join(FAMILIES)}")
     out = Path(out_dir)
     tokenizer = build_tokenizer(cfg)
     torch.manual_seed(cfg.seed)
-    model = Qwen2_5_VLForConditionalGeneration(model_config(cfg, tokenizer)).eval()
+    if cfg.family == QWEN.name:
+        model, processor = Qwen2_5_VLForConditionalGeneration(model_config(cfg, tokenizer)), \
+            build_processor(tokenizer, cfg.image_size)
+    else:
+        model, processor = other_family(cfg, tokenizer)
+    model.eval()
     # Explicit, so generation never inherits library defaults that differ between versions.
     model.generation_config = GenerationConfig(bos_token_id=None, eos_token_id=tokenizer.eos_token_id,
                                                pad_token_id=tokenizer.pad_token_id)
     model.save_pretrained(out)
-    build_processor(tokenizer, cfg.image_size).save_pretrained(out)
+    processor.save_pretrained(out)
     (out / "era_tiny_model.json").write_text(json.dumps(asdict(cfg), indent=2) + "\n")
     return out

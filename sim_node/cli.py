@@ -1,6 +1,6 @@
 """`era sim experts` (scripted-expert success per subset), `era sim plans` (the expert's plans of many
 training episodes, for the environment-anchored priors) and `era bench sim` (reset, action and render
-timings, or the in-process replay of recorded turns), printed with era_ros.cli.report so scripts can read
+timings, or the in-process replay of recorded turns), printed with era_ros.report so scripts can read
 the last JSON line."""
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ import time
 from pathlib import Path
 
 from era_ros.agent_framework.reward import RewardTracker
-from era_ros.cli.report import add_report_command, report
+from era_ros.errors import InputError
+from era_ros.report import add_report_command, at_least, report
 from era_ros.contract.driver import action_violation
 from era_ros.contract.messages import HIGH, AgentAction
 from era_ros.contract.subsets import EVAL_EPISODES, SUBSETS
@@ -65,10 +66,15 @@ def replay(path: str, as_json: bool) -> int:
     (action check, step or refusal, sim state, reward), without ROS and without the model: the in-process
     side of `era bench rollout`. The file: {suite, image_size, episodes: [{subset, index, split, seed,
     actions: [AgentAction fields]}]}."""
-    spec = json.loads(Path(path).read_text())
-    sim = make_simulator(spec["suite"], spec["image_size"])
+    try:
+        spec = json.loads(Path(path).read_text())
+        suite, image_size, recorded = spec["suite"], spec["image_size"], spec["episodes"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"{path}: not a replay file ({type(exc).__name__}: {exc}); `era bench rollout` writes one") \
+            from None
+    sim = make_simulator(suite, image_size)
     rows, episodes, total = [], [], 0.0
-    for ep in spec["episodes"]:
+    for ep in recorded:
         t0 = time.perf_counter()
         task, obs = sim.reset(ep["subset"], ep["index"], ep["split"], ep["seed"])
         tracker = RewardTracker()
@@ -86,9 +92,9 @@ def replay(path: str, as_json: bool) -> int:
         episodes.append({"steps": obs.step, "success": bool(obs.success), "done": bool(obs.done), "seconds": seconds})
         rows.append([ep["subset"], ep["index"], obs.step, obs.success, seconds])
     sim.close()
-    turns = sum(len(ep["actions"]) for ep in spec["episodes"])
+    turns = sum(len(ep["actions"]) for ep in recorded)
     data = {"episodes": episodes, "turns": turns, "seconds": total, "seconds_per_turn": total / max(turns, 1)}
-    report(f"In-process replay of {turns} turns ({spec['suite']}, {spec['image_size']} px), resets included",
+    report(f"In-process replay of {turns} turns ({suite}, {image_size} px), resets included",
            ["subset", "index", "steps", "success", "seconds"], rows, data, as_json)
     return 0
 
@@ -165,17 +171,20 @@ def register(subparsers) -> None:
                            "Exit code 1 if a subset is below 95 %.")
     p.add_argument("--suite", choices=SUITES + ("all",), default="all")
     p.add_argument("--subset", choices=SUBSETS + ("all",), default="all")
-    p.add_argument("--episodes", type=int, default=EVAL_EPISODES, help="episodes per subset (eval indices 0..N-1)")
+    p.add_argument("--episodes", type=at_least(1), default=EVAL_EPISODES,
+                   help="episodes per subset (eval indices 0..N-1)")
     p.add_argument("--split", choices=("eval", "train"), default="eval")
-    p.add_argument("--image-size", type=int, default=64, help="observation size (success does not depend on it)")
+    p.add_argument("--image-size", type=at_least(1), default=64,
+                   help="observation size (success does not depend on it)")
     p = add_report_command(sub, "plans", plans, "expert task plans of high-level training episodes, as JSONL",
                            PLANS_DOC, "output, plans, failed, seconds.")
     p.add_argument("-o", "--output", required=True, help="JSONL file to write, one plan per line")
-    p.add_argument("--episodes", type=int, default=1000, help="training episodes to plan")
-    p.add_argument("--first-index", type=int, default=0, help="index of the first training episode")
+    p.add_argument("--episodes", type=at_least(1), default=1000, help="training episodes to plan")
+    p.add_argument("--first-index", type=at_least(0), default=0, help="index of the first training episode")
     p.add_argument("--subsets", nargs="+", choices=SUBSETS, default=["base"], help="subsets, taken in turn")
     p.add_argument("--seed", type=int, default=0, help="training-episode seed (as `era collect` uses)")
-    p.add_argument("--image-size", type=int, default=16, help="observation size (the plan does not depend on it)")
+    p.add_argument("--image-size", type=at_least(1), default=16,
+                   help="observation size (the plan does not depend on it)")
 
 
 def register_bench(subparsers) -> None:
@@ -184,8 +193,8 @@ def register_bench(subparsers) -> None:
                            "episodes[{steps, success, done, seconds}], turns, seconds, seconds_per_turn.")
     p.add_argument("--replay", metavar="FILE", help="time these recorded episodes in process instead "
                    "(JSON written by `era bench rollout`)")
-    p.add_argument("--episodes", type=int, default=3, help="expert episodes per suite")
-    p.add_argument("--image-size", type=int, default=500, help="observation size (the paper's 500)")
+    p.add_argument("--episodes", type=at_least(1), default=3, help="expert episodes per suite")
+    p.add_argument("--image-size", type=at_least(1), default=500, help="observation size (the paper's 500)")
 
 
 def main(argv: list[str] | None = None) -> int:

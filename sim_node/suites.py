@@ -7,6 +7,8 @@ SUITES = (LOW, HIGH)
 
 
 def make_simulator(suite: str, image_size: int = 500, seed: int = 0):
+    if image_size < 8:
+        raise ValueError(f"image_size must be at least 8 pixels, got {image_size}")
     if suite == LOW:
         from sim_node.low_level.sim import LowLevelSim
         return LowLevelSim(image_size=image_size, seed=seed)

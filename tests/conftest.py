@@ -5,7 +5,9 @@ thread it waits for needs (docs/decisions.md)."""
 import os
 import random
 
-os.environ["HF_HUB_OFFLINE"] = "1"
+from era_ros.offline import stay_offline
+
+stay_offline()
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(110, 230)))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")

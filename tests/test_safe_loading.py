@@ -7,7 +7,7 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("era_ros", "sim_node", "agent_node", "trainer", "scripts")
+PACKAGES = ("era_ros", "sim_node", "agent_node", "trainer", "arm_bridge", "experiments")
 
 
 def unsafe_loads(source: str, name: str) -> list[str]:

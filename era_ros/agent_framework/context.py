@@ -33,6 +33,13 @@ class ContextConfig:
     keep_reflection: bool = field(default=True, metadata={
         "help": "keep the model's reasoning_and_reflection in each history entry's thinking; False is the "
                 "ablation 'w/o self-summarization' (the rest of the thought, action and feedback stay)"})
+    skill_list: str = field(default="paper", metadata={
+        "help": "how the high-level system prompt writes each skill: paper ([id, 'name']) or named (the id again "
+                "after the name; era_ros.agent_framework.prompts.SKILL_LISTS); a model is trained with one"})
+
+
+# ContextConfig is the agent's context as a whole: what of the past enters interaction_history, and how the
+# system prompt writes the skill set; the deployed agent, PPO and the datasets all take it from here.
 
 
 class ContextManager:

@@ -71,16 +71,33 @@ _LOW_LEVEL = f"""## You are a Franka Panda robot with a parallel gripper. You ca
 - Include only the target action in {ACTION_START} and {ACTION_END}, i.e. the content inside {ACTION_START} and {ACTION_END} should be nothing more than the 7-DoF vector. Do not include any other thing, such as ''."""
 
 
-def format_skill_set(skills: list[Skill]) -> str:
-    """The {SKILL SET} of the high-level prompt: a list of [id, 'name'] pairs, as the action is written."""
-    return "[" + ", ".join(f"[{s.id}, '{s.name}']" for s in skills) + "]"
+# How the {SKILL SET} writes each skill. "paper": [id, 'name'], as the action is written. "named" (ours, not
+# the paper's, which fixes the template but not the entry): the id once more after the name, "[13, 'turn
+# off the ButterKnife'] (id 13)". To act, a model knows the name it wants and must give its id; in the
+# paper's entry the id stands before the name, so it must find the name and reach back, a reverse lookup a
+# pretrained 135 M model did not learn in 72 steps (0/24), where reading the id after a found name, a
+# forward copy, it learnt in 15 (16/16; issue 46). The plan of a trajectory-augmented thought then quotes
+# the entry the same way ("Turn off the ButterKnife (id 13)"), right before the action that uses it.
+SKILL_LISTS = ("paper", "named")
 
 
-def system_prompt(level: str, skills: list[Skill] | None = None) -> str:
+def skill_entry(skill: Skill, style: str = "paper") -> str:
+    entry = f"[{skill.id}, '{skill.name}']"
+    return entry if style == "paper" else f"{entry} (id {skill.id})"
+
+
+def format_skill_set(skills: list[Skill], style: str = "paper") -> str:
+    """The {SKILL SET} of the high-level prompt, each skill written in ``style`` (SKILL_LISTS)."""
+    if style not in SKILL_LISTS:
+        raise ValueError(f"skill list style must be one of {', '.join(SKILL_LISTS)}, not {style!r}")
+    return "[" + ", ".join(skill_entry(s, style) for s in skills) + "]"
+
+
+def system_prompt(level: str, skills: list[Skill] | None = None, skill_list: str = "paper") -> str:
     if level == HIGH:
         if not skills:
             raise ValueError("the high-level system prompt needs the episode's skill set")
-        return _HIGH_LEVEL.format(last_id=len(skills) - 1, skill_set=format_skill_set(skills))
+        return _HIGH_LEVEL.format(last_id=len(skills) - 1, skill_set=format_skill_set(skills, skill_list))
     if level == LOW:
         return _LOW_LEVEL
     raise ValueError(f"level must be {HIGH!r} or {LOW!r}, got {level!r}")

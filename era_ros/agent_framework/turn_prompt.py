@@ -27,7 +27,7 @@ class TurnPrompts:
 
     def start(self, task: TaskInfo) -> None:
         self.task = task
-        self.system = system_prompt(task.level, task.skills)
+        self.system = system_prompt(task.level, task.skills, self.context.config.skill_list)
         self.context.reset(task.instruction)
         self.pending = None
 

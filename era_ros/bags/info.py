@@ -9,7 +9,7 @@ from rosbags.highlevel import AnyReader
 from era_ros.bags.reader import BagError, read_bag, unfinished
 from era_ros.bags.recover import register as register_recover
 from era_ros.bags.typestore import typestore
-from era_ros.cli.report import add_report_command, report
+from era_ros.report import add_report_command, report
 
 
 def info(args) -> int:
@@ -23,9 +23,10 @@ def info(args) -> int:
                 counts = {c.topic: c.msgcount for c in reader.connections}
                 duration = (reader.end_time - reader.start_time) / 1e9 if reader.message_count else 0.0
             episodes = read_bag(path)
-        except Exception as exc:
-            print(f"era bag info: error: cannot read bag {path}: {exc}", file=sys.stderr)
-            code = 1
+        except Exception as exc:   # whatever a damaged file makes the readers raise: say it, go on with the rest
+            print(f"era bag info: error: cannot read bag {path}: {str(exc).splitlines()[0] if str(exc) else exc!r}",
+                  file=sys.stderr)
+            code = 2
             continue
         complete = [e for e in episodes if e.complete]
         data[str(path)] = {"topics": counts, "messages": sum(counts.values()), "duration_s": duration,
@@ -35,7 +36,8 @@ def info(args) -> int:
             rows.append([str(path), topic, n])
         rows.append([str(path), f"= {len(episodes)} episodes ({len(complete)} complete, "
                      f"{sum(e.success for e in complete)} successful), {duration:.1f} s", sum(counts.values())])
-    report("Bag contents", ["bag", "topic", "messages"], rows, data, args.json)
+    if rows:   # no table when no bag could be read: the error lines say it all
+        report("Bag contents", ["bag", "topic", "messages"], rows, data, args.json)
     return code
 
 

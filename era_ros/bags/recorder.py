@@ -6,11 +6,19 @@ registers era_msgs) and each topic's QoS in the metadata. The contract's topics 
 (their types are known), anything else under the namespace as it appears. SIGINT or SIGTERM closes the
 bag properly, so it is always readable; the messages written per topic are printed at the end.
 
+Every topic is read keeping every message (keep-all history), whatever the writer's depth: a recorder
+that falls behind for a moment (a flush, a busy CPU) must not have a keep-last reader cache overwrite the
+turns it has not yet written; that lost whole observations under a loaded test suite. The recorder also
+publishes, latched on `recorder/status`, how many writers each of its subscriptions has matched, so that a
+program starting a run can wait until the recorder reads every writer it sees itself
+(era_ros.bags.recording): a writer matched only after its episodes were over would leave them out.
+
 A recorder can also die without closing (SIGKILL, a power cut). rosbags keeps up to 1 MiB of an MCAP
 chunk in memory and a sqlite3 bag in one transaction until close, so such a death would lose up to a
 megabyte, or with sqlite3 everything. The recorder therefore flushes every `--flush-period` seconds (1 s):
-it closes the MCAP chunk and flushes the file, or commits the sqlite3 transaction. A kill then loses at
-most the messages of the last flush period, and `era bag recover` turns the rest into a readable bag.
+it closes the MCAP chunk and flushes the file, or commits the sqlite3 transaction. A kill then loses the
+messages of the last flush period and those still queued for writing (on a loaded machine the recorder can
+lag several episodes behind the graph), and `era bag recover` turns the rest into a readable bag.
 """
 from __future__ import annotations
 
@@ -20,6 +28,7 @@ import time
 from pathlib import Path
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -30,9 +39,17 @@ from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
 from era_ros.contract import topics
 from era_ros.bags.typestore import typestore
-from era_ros.cli.report import add_report_command, report
+from era_ros.report import add_report_command, report
 
 STORAGE = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+STATUS = "recorder/status"   # the recorder's own topic under its namespace: matched writers per topic
+STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def recording_qos(writer: QoSProfile) -> QoSProfile:
+    """The writer's reliability and durability, with a keep-all history: nothing is dropped on our side."""
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=writer.reliability, durability=writer.durability)
 
 
 def flush(writer: Writer) -> None:
@@ -74,11 +91,15 @@ class Recorder(Node):
         self.store = typestore()
         self.counts: dict[str, int] = {}
         self.connections = {}
+        self.subscriptions_by_topic = {}
+        self.status = self.create_publisher(DiagnosticArray, topics.join(namespace, STATUS), STATUS_QOS)
+        self.matched: dict[str, int] | None = None
         for base, cls in topics.message_types().items():
             name = self.prefix + base
             if self.only is None or base in self.only or name in self.only:
                 self.add(name, f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}", topics.QOS[base])
         self.create_timer(scan_period, self.discover)
+        self.create_timer(0.1, self.publish_matched)
         if flush_period > 0:
             self.create_timer(flush_period, lambda: flush(self.writer))
 
@@ -90,12 +111,23 @@ class Recorder(Node):
         conn = self.writer.add_connection(name, msgtype, typestore=self.store, offered_qos_profiles=[bag_qos(qos)])
         self.connections[name] = conn
         self.counts[name] = 0
-        self.create_subscription(message_class(msgtype), name, lambda raw, c=conn: self.write(c, raw),
-                                 topics.reader_qos(qos), raw=True)
+        self.subscriptions_by_topic[name] = self.create_subscription(
+            message_class(msgtype), name, lambda raw, c=conn: self.write(c, raw), recording_qos(qos), raw=True)
 
     def write(self, conn, raw: bytes) -> None:
         self.writer.write(conn, self.get_clock().now().nanoseconds, raw)
         self.counts[conn.topic] += 1
+
+    def publish_matched(self) -> None:
+        """The writers each subscription has matched, whenever that changes."""
+        matched = {name: sub.get_publisher_count() for name, sub in self.subscriptions_by_topic.items()}
+        if matched == self.matched:
+            return
+        self.matched = matched
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_fully_qualified_name(),
+                                  message="matched writers per recorded topic",
+                                  values=[KeyValue(key=name, value=str(n)) for name, n in matched.items()])
+        self.status.publish(DiagnosticArray(status=[status]))
 
     def discover(self) -> None:
         """Pick up topics of the namespace that are not in the contract (a driver's extras)."""
@@ -104,7 +136,7 @@ class Recorder(Node):
                 continue
             if self.only is not None and name not in self.only and name[len(self.prefix):] not in self.only:
                 continue
-            if name.endswith("/rosout") or name.endswith("parameter_events"):
+            if name.endswith("/rosout") or name.endswith("parameter_events") or name == self.status.topic_name:
                 continue
             base = name[len(self.prefix):]
             self.add(name, types[0], topics.QOS.get(base, topics.TURN_QOS))

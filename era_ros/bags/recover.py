@@ -21,7 +21,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 
 from era_ros.bags.typestore import typestore
-from era_ros.cli.report import add_report_command, report
+from era_ros.report import add_report_command, report
 
 class RecoverError(RuntimeError):
     """A folder that holds nothing recoverable; the message names it."""

@@ -19,7 +19,7 @@ from rosbags.highlevel import AnyReader
 
 from era_ros.bags.reader import BagError, split_topic
 from era_ros.bags.typestore import typestore
-from era_ros.cli.report import add_report_command, report
+from era_ros.report import add_report_command, at_least, report
 from era_ros.contract import topics
 
 
@@ -56,7 +56,7 @@ def replay(args) -> int:
                 namespace, base = split_topic(c.topic)
                 if args.topics and base not in args.topics and c.topic not in args.topics:
                     continue
-                name = f"{args.namespace.rstrip('/')}/{base}" if args.namespace else c.topic
+                name = topics.join(args.namespace, base) if args.namespace else c.topic
                 publishers[c.id] = node.create_publisher(message_class(c.msgtype), name,
                                                          topics.QOS.get(base, topics.TURN_QOS))
                 conns.append(c)
@@ -139,7 +139,8 @@ def register(subparsers) -> None:
                         "the agent's action on the previous one (on the namespace's action topic)")
     r.add_argument("--rate", type=float, default=1.0, help="timed mode: speed factor (2 = twice as fast)")
     r.add_argument("--wait", type=float, default=10.0, help="seconds to wait for subscribers before starting")
-    r.add_argument("--subscribers", type=int, default=1, help="subscribers each topic should have before starting")
+    r.add_argument("--subscribers", type=at_least(0), default=1,
+                   help="subscribers each topic should have before starting")
     r.add_argument("--ack-timeout", type=float, default=10.0,
                    help="fast mode: seconds to wait for acknowledgements; lockstep: for each action and "
                         "for the acknowledgement of each task info")

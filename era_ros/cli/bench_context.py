@@ -9,7 +9,7 @@ from era_ros.agent_framework.context import ContextConfig, ContextManager
 from era_ros.contract.messages import HIGH, LOW, ObjectState
 from era_ros.agent_framework.prompts import additional_info
 from era_ros.agent_framework.response import ThoughtFields, format_skill_action, format_thought, format_vector_action
-from era_ros.cli.report import add_report_command, report
+from era_ros.report import add_report_command, at_least, report
 
 VARIANTS = (
     ("0 steps", ContextConfig(history_steps=0)),
@@ -79,4 +79,4 @@ def register(subparsers) -> None:
                                 "history", __doc__, "target, level, turns, counter, variants{name: {history_steps, "
                                 "keep_reflection, tokens_per_turn, mean}}.")
     parser.add_argument("--level", choices=(HIGH, LOW), default=HIGH, help="which prompt layout to measure")
-    parser.add_argument("--turns", type=int, default=30, help="episode length")
+    parser.add_argument("--turns", type=at_least(1), default=30, help="episode length")

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from era_ros.cli.report import add_report_command, report
+from era_ros.report import add_report_command, at_least, report
 
 RATES = (25, 50, 100, 200, 400, 800)
 BURST_S = 1.5
@@ -135,7 +135,7 @@ def register(subparsers) -> None:
                            "results[] with size, profile, bytes, p50_ms, p95_ms, latency_sent/received, "
                            "bursts{hz: {sent, received}}, max_rate_without_loss_hz.")
     p.add_argument("--sizes", type=int, nargs="+", default=[224, 500], help="square image sizes to send")
-    p.add_argument("--count", type=int, default=200, help="messages in the latency phase")
+    p.add_argument("--count", type=at_least(1), default=200, help="messages in the latency phase")
     p.add_argument("--rate", type=float, default=20.0, help="latency-phase publish rate (Hz)")
 
 

@@ -7,14 +7,12 @@ never imports sim_node or trainer. ``func(args)`` returns the process exit code.
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 from importlib.metadata import entry_points
 
-from era_ros.cli.errors import InputError
-
-os.environ.setdefault("HF_HUB_OFFLINE", "1")
+from era_ros.errors import InputError, RunStopped
+from era_ros.offline import stay_offline
 
 
 def load_verbs(group: str, subparsers) -> None:
@@ -40,6 +38,7 @@ def _interrupt(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
+    stay_offline()   # before any verb imports transformers
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     # SIGTERM stops a command as Ctrl-C does, so its clean-up runs: the graphs it started are stopped,
     # not orphaned (commands whose rclpy handles its own signals replace this). SIGINT is set as well: a
@@ -51,6 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"era {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except RunStopped as exc:   # its first line says what stopped the run; the rest is a log's end
+        print(f"era {args.command}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
     finally:   # a caller of main() in its own process gets its handlers back

@@ -7,6 +7,9 @@ seeds can never coincide with an evaluation episode's.
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
+
+from era_ros.errors import InputError
 
 SUBSETS = ("base", "complex", "visual", "common", "spatial")
 SEEN_SUBSETS = ("base", "complex", "visual")
@@ -24,6 +27,21 @@ def check(subset: str, index: int, split: str) -> None:
     if index < 0 or (split == "eval" and index >= EVAL_EPISODES):
         limit = f"0..{EVAL_EPISODES - 1}" if split == "eval" else ">= 0"
         raise ValueError(f"episode index {index} is out of range for split {split} ({limit})")
+
+
+def check_episodes(subsets: Sequence[str], first_index: int, episodes: int, split: str) -> None:
+    """Refuse, as the user's mistake (InputError), a request for episodes that do not exist: what a command
+    checks before it starts a graph, where the simulator's own refusal would come only at the first reset."""
+    if episodes < 1:
+        raise InputError(f"episodes must be at least 1 (got {episodes})")
+    if not subsets:
+        raise InputError("no subsets given")
+    try:
+        for subset in subsets:
+            check(subset, first_index, split)
+            check(subset, first_index + episodes - 1, split)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
 
 
 def split_label(subset: str, split: str) -> str:

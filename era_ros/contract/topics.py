@@ -21,6 +21,13 @@ RESET = "reset"
 TRAINING_STEP = "training_step"   # std_msgs/UInt32, latched: the trainer's update count (reward shaping limit)
 DIAGNOSTICS = "diagnostics"       # diagnostic_msgs/DiagnosticArray: the agent's figures of each turn
 
+
+def join(namespace: str, name: str) -> str:
+    """A contract name inside ``namespace`` ("/env0" + "reward" -> "/env0/reward"); an empty namespace (or
+    "/") leaves the name relative, so the node's own namespace (``-r __ns:=...``) applies."""
+    namespace = namespace.rstrip("/")
+    return f"{namespace}/{name}" if namespace else name
+
 TURN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 SENSOR_QOS = qos_profile_sensor_data

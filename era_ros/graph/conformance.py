@@ -14,7 +14,7 @@ import queue
 import time
 from dataclasses import dataclass
 
-from era_ros.cli.report import add_report_command, report
+from era_ros.report import add_report_command, report
 from era_ros.contract import topics
 
 QUIET_S = 1.0   # how long "nothing happens" is watched for (stale / duplicate actions, after done)
@@ -55,7 +55,7 @@ class DriverProbe:
         self.executor.add_node(self.node)
 
     def name(self, topic: str) -> str:
-        return f"{self.ns}/{topic}"
+        return topics.join(self.ns, topic)
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds

@@ -46,6 +46,7 @@ class EpisodeResult:
     subgoals_reached: int = 0   # of them, those satisfied at any step of the episode
     prompt_tokens: list[int] = field(default_factory=list)   # the agent's input tokens per turn (its diagnostics)
     frames: list = field(default_factory=list, repr=False)   # kept frames: (rgb image, action msg) per turn
+    namespace: str = ""         # the graph that played it
 
     @property
     def total_reward(self) -> float:
@@ -82,9 +83,6 @@ def subset_summary(results: dict[str, list[EpisodeResult]]) -> dict[str, dict]:
     return {subset: summary(rs) for subset, rs in results.items()}
 
 
-def _join(namespace: str, name: str) -> str:
-    return f"{namespace.rstrip('/')}/{name}" if namespace else name
-
 
 class EpisodeClient:
     """A small node of its own, spun in a background thread, so callers can block on episodes."""
@@ -97,18 +95,25 @@ class EpisodeClient:
         self.actions: queue.Queue = queue.Queue()
         self.sim_states: queue.Queue = queue.Queue()
         self.diagnostics: queue.Queue = queue.Queue()
-        self.reset_client = self.node.create_client(Reset, _join(namespace, topics.RESET))
-        self.node.create_subscription(ObservationMsg, _join(namespace, topics.OBSERVATION),
+        self.reset_client = self.node.create_client(Reset, topics.join(namespace, topics.RESET))
+        self.node.create_subscription(ObservationMsg, topics.join(namespace, topics.OBSERVATION),
                                       self.observations.put, topics.READER_QOS[topics.OBSERVATION])
-        self.node.create_subscription(RewardMsg, _join(namespace, topics.REWARD), self.rewards.put,
+        self.node.create_subscription(RewardMsg, topics.join(namespace, topics.REWARD), self.rewards.put,
                                       topics.READER_QOS[topics.REWARD])
-        self.node.create_subscription(AgentActionMsg, _join(namespace, topics.ACTION), self.actions.put,
+        self.node.create_subscription(AgentActionMsg, topics.join(namespace, topics.ACTION), self.actions.put,
                                       topics.READER_QOS[topics.ACTION])
-        self.node.create_subscription(SimStateMsg, _join(namespace, topics.SIM_STATE), self.sim_states.put,
+        self.node.create_subscription(SimStateMsg, topics.join(namespace, topics.SIM_STATE), self.sim_states.put,
                                       topics.READER_QOS[topics.SIM_STATE])
-        self.node.create_subscription(DiagnosticArray, _join(namespace, topics.DIAGNOSTICS),
+        self.node.create_subscription(DiagnosticArray, topics.join(namespace, topics.DIAGNOSTICS),
                                       self._on_diagnostics, topics.READER_QOS[topics.DIAGNOSTICS])
         self.spinner = SpinThread(self.node, name="episode_client")
+        # Checks that raise when a part the episodes depend on has died (the graph's launcher, a recorder),
+        # run while the client waits, so that a dead part ends the run within a second, not at a timeout.
+        self.watchers: list[Callable[[], None]] = []
+
+    def check(self) -> None:
+        for watch in self.watchers:
+            watch()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         """Keep the agent's per-turn statuses as (episode_id, step, values) with the ids up front."""
@@ -123,31 +128,32 @@ class EpisodeClient:
         an actor still loading its model is waited for."""
         deadline = time.monotonic() + timeout
         if not self.reset_client.wait_for_service(timeout_sec=timeout):
-            raise EpisodeError(f"no reset service at {_join(self.namespace, topics.RESET)} after {timeout:.0f} s")
+            raise EpisodeError(f"no reset service at {topics.join(self.namespace, topics.RESET)} after {timeout:.0f} s")
         needed = ([(topics.ACTION, topics.OBSERVATION)] if need_actor else []) + \
             ([(topics.REWARD, topics.SIM_STATE)] if need_reward else [])
         for publishes, reads in needed:
             while not self._a_node_publishes_and_reads(publishes, reads):
                 if time.monotonic() > deadline:
-                    raise EpisodeError(f"no node publishes {_join(self.namespace, publishes)} and reads "
-                                       f"{_join(self.namespace, reads)} after {timeout:.0f} s")
+                    raise EpisodeError(f"no node publishes {topics.join(self.namespace, publishes)} and reads "
+                                       f"{topics.join(self.namespace, reads)} after {timeout:.0f} s")
                 time.sleep(0.05)
 
     def _a_node_publishes_and_reads(self, publishes: str, reads: str) -> bool:
         def nodes(infos):
             return {(i.node_namespace, i.node_name) for i in infos}
 
-        return bool(nodes(self.node.get_publishers_info_by_topic(_join(self.namespace, publishes)))
-                    & nodes(self.node.get_subscriptions_info_by_topic(_join(self.namespace, reads))))
+        return bool(nodes(self.node.get_publishers_info_by_topic(topics.join(self.namespace, publishes)))
+                    & nodes(self.node.get_subscriptions_info_by_topic(topics.join(self.namespace, reads))))
 
     def reset(self, subset: str, index: int, split: str = "eval", seed: int = 0, timeout: float = 60.0):
         """Reset through the service; the driver holds the first observation back until it has matched
         every reader of it this client's graph shows (the Reset handshake)."""
         request = Reset.Request(subset=subset, index=index, split=split, seed=seed, observation_subscribers=
-                                self.node.count_subscribers(_join(self.namespace, topics.OBSERVATION)))
+                                self.node.count_subscribers(topics.join(self.namespace, topics.OBSERVATION)))
         future = self.reset_client.call_async(request)
         deadline = time.monotonic() + timeout
         while not future.done():
+            self.check()
             if time.monotonic() > deadline:
                 raise EpisodeError(f"reset {subset}/{index} timed out after {timeout:.0f} s")
             time.sleep(0.005)
@@ -167,7 +173,7 @@ class EpisodeClient:
         start = time.monotonic()
         first = self.reset(subset, index, split, seed)
         episode = first.episode_id
-        result = EpisodeResult(episode, subset, index, first.instruction, False, 0)
+        result = EpisodeResult(episode, subset, index, first.instruction, False, 0, namespace=self.namespace)
         observations = [first]
         while not observations[-1].done:
             last = observations[-1]
@@ -216,9 +222,12 @@ class EpisodeClient:
     def _next(self, q: queue.Queue, episode: str, timeout: float, what: str):
         deadline = time.monotonic() + timeout
         while True:
+            self.check()
             try:
-                msg = q.get(timeout=max(0.0, deadline - time.monotonic()))
+                msg = q.get(timeout=min(0.5, max(0.0, deadline - time.monotonic())))
             except queue.Empty:
+                if time.monotonic() < deadline:
+                    continue
                 raise EpisodeError(f"timed out after {timeout:.0f} s waiting for {what} of episode {episode} "
                                    f"(is the agent node running?)") from None
             if msg.episode_id == episode:

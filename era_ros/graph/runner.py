@@ -16,11 +16,31 @@ import rclpy
 import yaml
 from rclpy.signals import SignalHandlerOptions
 
+from era_ros.errors import RunStopped
 from era_ros.graph.episode_client import EpisodeClient, EpisodeError
 
 
-class GraphError(RuntimeError):
-    """The graph's launcher did not end cleanly; the message carries the end of its log."""
+class GraphError(RunStopped):
+    """The graph's launcher did not end cleanly. The first line names the failing node and its own last
+    error line; the lines after it are the end of the launcher's log."""
+
+
+def failure(graph: Path, log: Path, what: str) -> GraphError:
+    """A GraphError whose first line says which node failed and why, in the node's own words where its
+    log holds a line with "error:" (a bad parameter, a broken model folder)."""
+    text = log.read_text()
+    lines = text.splitlines()
+    failed = next((line for line in reversed(lines) if "failed with exit code" in line and "[launch]" in line), "")
+    node = failed.split("node '")[1].split("'")[0] if "node '" in failed else ""
+    said = next((line.split("] ", 1)[-1] for line in reversed(lines)
+                 if node and line.startswith(f"[{node}]") and "error:" in line), "")
+    namespace = (yaml.safe_load(graph.read_text())["nodes"] or [{}])[0].get("namespace", str(graph))
+    summary = f"the graph of {namespace} {what}"
+    if failed:
+        summary += f": {failed.split('] ', 1)[-1].removesuffix('; stopping the graph')}"
+    if said:
+        summary += f": {said}"
+    return GraphError(f"{summary} (log {log})\n{text[-3000:]}")
 
 
 def init_rclpy() -> bool:
@@ -70,6 +90,7 @@ def running_graphs(nodes: list[dict], namespaces: list[str], workdir: str | Path
         with episode_clients(namespaces) as clients:
             for client, (graph, log, proc) in zip(clients, launched):
                 wait_until_up(client, graph, log, proc, timeout, driver_only)
+                client.watchers.append(lambda g=graph, lg=log, p=proc: watch(g, lg, p))
             yield clients
     finally:
         failures = [stop(*entry) for entry in launched]
@@ -116,10 +137,16 @@ def wait_until_up(client: EpisodeClient, graph: Path, log: Path, proc: subproces
             return
         except EpisodeError:
             if proc.poll() is not None:
-                raise GraphError(f"graph {graph} stopped before it was up (exit code {proc.returncode}); log "
-                                 f"{log}:\n{log.read_text()[-3000:]}") from None
+                raise failure(graph, log, f"stopped before it was up (exit code {proc.returncode})") from None
             if time.monotonic() > deadline:
                 raise
+
+
+def watch(graph: Path, log: Path, proc: subprocess.Popen) -> None:
+    """Raise GraphError if the graph's launcher has ended while its episodes run: a node of it failed
+    (the launcher then stops the others)."""
+    if proc.poll() is not None:
+        raise failure(graph, log, f"stopped while its episodes ran (exit code {proc.returncode})")
 
 
 def stop(graph: Path, log: Path, proc: subprocess.Popen) -> str | None:
@@ -132,5 +159,5 @@ def stop(graph: Path, log: Path, proc: subprocess.Popen) -> str | None:
         proc.wait()
     text = log.read_text()
     if proc.returncode != 0 or "Traceback" in text:
-        return f"graph {graph} ended with exit code {proc.returncode}; log {log}:\n{text[-3000:]}"
+        return str(failure(graph, log, f"ended with exit code {proc.returncode}"))
     return None

@@ -2,7 +2,7 @@
 
 Shutting an executor down, or destroying its node, while another thread is inside `spin()` races with
 that thread's wait set. A test whose probe node was closed that way hung for minutes once, with that
-thread still spinning (docs/results.md, the test suite); the race is the likely cause. So the thread
+thread still spinning (docs/results.md, "The test suite"); the race is the likely cause. So the thread
 here spins in short slices and is stopped and joined before anything it uses goes away.
 """
 from __future__ import annotations

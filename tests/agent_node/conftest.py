@@ -1,14 +1,11 @@
 """One tiny model for the whole session: building it (tokenizer training included) costs far more than
 loading it, so tests load the shared folder instead of building their own."""
-import os
 
-os.environ.setdefault("HF_HUB_OFFLINE", "1")
+import numpy as np
+import pytest
+import torch
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import torch  # noqa: E402
-
-from agent_node.policy import Prompt  # noqa: E402
+from agent_node.policy import Prompt
 
 IMAGE_SIZE = 112
 

@@ -8,13 +8,14 @@ import torch
 from transformers.generation.logits_process import TemperatureLogitsWarper, TopPLogitsWarper
 
 import agent_node.tiny_model as tiny_model
-from agent_node.hf_backend import VISION_TOKENS, HFPolicy, HFPolicyConfig
+from agent_node.families import QWEN
+from agent_node.hf_backend import CheckpointError, HFPolicy, HFPolicyConfig
 from agent_node.policy import SamplingOptions, sampling_logprobs
 from era_ros.agent_framework.response import SPECIAL_TOKENS, format_response
 
 
 def test_missing_folder_names_the_fix(tmp_path):
-    with pytest.raises(FileNotFoundError, match="era model init"):
+    with pytest.raises(CheckpointError, match="era model init"):
         HFPolicy(HFPolicyConfig(model=str(tmp_path / "nope")))
 
 
@@ -96,7 +97,7 @@ def test_a_model_leaning_to_image_placeholders_never_samples_one_and_rescores_wh
     """What happened in a demo's PPO step: a barely trained model sampled <|image_pad|>, and re-scoring the
     response failed (image tokens 17, features 16). Here the model is pushed hard towards the vision tokens."""
     policy = HFPolicy(HFPolicyConfig(model=str(tiny_model_dir), device="cpu"))
-    assert len(policy.suppressed) == len(VISION_TOKENS)
+    assert len(policy.suppressed) == len(QWEN.vision_tokens)
     with torch.no_grad():
         policy.model.lm_head.weight[policy.suppressed] = policy.model.lm_head.weight.abs().max() * 50
     g = policy.generate(prompt, SamplingOptions(max_new_tokens=12, temperature=temperature, seed=0))

@@ -1,7 +1,7 @@
 """Bad files handed to the system: each gets one line naming the file and what is wrong, exit code 2,
 and nothing half-written. (A graph file naming a missing executable: tests/era_ros/graph/test_launch.py;
-malformed external-prior and plan rows: tests/trainer/test_priors.py; sample files:
-tests/trainer/test_sample_files.py.)"""
+malformed external-prior and plan rows: tests/trainer/epl/priors/; sample files:
+tests/trainer/epl/test_sample.py.)"""
 from __future__ import annotations
 
 import shutil

@@ -1,6 +1,6 @@
 """Parts of a running graph killed with SIGKILL (a crash, the OOM killer) and bad input on the wire: what
-the rest of the graph does and what is lost. Real processes over DDS throughout; docs/results.md has the
-table these tests measure. (The killed recorder is tests/era_ros/bags/test_recover.py.)"""
+the rest of the graph does and what is lost. Real processes over DDS throughout; docs/results.md ("Faults and
+bad input") has the table these tests measure. (The killed recorder is tests/era_ros/bags/test_recover.py.)"""
 from __future__ import annotations
 
 import os
@@ -138,19 +138,22 @@ def test_a_killed_sim_node_is_reported_by_the_launcher_and_a_relaunched_graph_co
         with running_graph(tmp_path / "first", [EXPERT, REWARD], namespace=ns) as client:
             before = client.run_episode("base", 0)
             os.kill(launched_pid(tmp_path / "first", ns, "sim_node"), signal.SIGKILL)
-            with pytest.raises(EpisodeError):
-                client.reset("base", 1, timeout=5)
+            start = time.monotonic()
+            with pytest.raises(GraphError) as stopped:   # the client watches the launcher: no timeout to wait for
+                client.reset("base", 1, timeout=60)
+            waited = time.monotonic() - start
+            assert waited < 15 and "node 'sim_node' failed with exit code -9" in str(stopped.value).splitlines()[0]
     assert "node 'sim_node' failed with exit code -9; stopping the graph" in str(err.value), str(err.value)
     # A participant that saw the killed node keeps its endpoints until the DDS lease expires, and a reset
     # sent to that stale server is lost: the relaunched graph is driven by a fresh client, as a new
-    # process would be (docs/results.md, faults).
+    # process would be (docs/results.md, "Faults and bad input").
     rclpy.shutdown()
     rclpy.init()
     with running_graph(tmp_path / "second", [EXPERT, REWARD], namespace=ns) as client:
         after = client.run_episode("base", 0)
     assert after.success and (after.steps, after.rewards) == (before.steps, before.rewards)
-    print(f"[fault] sim node killed: launcher said \"node 'sim_node' failed with exit code -9\"; relaunched: "
-          f"{after.steps} turns, rewards as before")
+    print(f"[fault] sim node killed: the reset in flight ended after {waited:.1f} s with "
+          f"\"{str(stopped.value).splitlines()[0]}\"; relaunched: {after.steps} turns, rewards as before")
 
 
 def test_a_restarted_reward_node_attributes_every_reward_to_its_own_episode(tmp_path):

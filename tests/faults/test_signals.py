@@ -1,7 +1,8 @@
 """One SIGINT or SIGTERM ends the agent node promptly in every phase: while it loads its model, while it
 idles, and in the middle of a generation (the issue's report: once in about ten runs an agent stayed up
-after one SIGTERM). The default run tries each phase and signal once; `make test-slow` ten times each.
-And `era eval`, which starts graphs of its own, stops them and itself on one signal."""
+after one SIGTERM). The default run tries each phase once, with SIGINT or SIGTERM in turn so that both
+are seen; `make test-slow` runs the other pairs and then every pair ten times. And `era eval`, which starts
+graphs of its own, stops them and itself on one signal (SIGTERM by default, SIGINT in `make test-slow`)."""
 from __future__ import annotations
 
 import os
@@ -62,8 +63,14 @@ def signal_in_phase(home, phase: str, sig: signal.Signals, attempt: int) -> None
     print(f"[fault] {phase}: exit code 0 {elapsed:.2f} s after one {sig.name}")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-@pytest.mark.parametrize("phase", ["loading", "idle", "generating"])
+def phases_and_signals():
+    """Every (phase, signal) pair; the default run takes one signal per phase, alternating."""
+    for i, phase in enumerate(["loading", "idle", "generating"]):
+        for j, sig in enumerate([signal.SIGINT, signal.SIGTERM]):
+            yield pytest.param(phase, sig, marks=[] if (i + j) % 2 == 0 else [pytest.mark.slow])
+
+
+@pytest.mark.parametrize("phase, sig", list(phases_and_signals()))
 def test_one_signal_stops_the_agent_node_in_every_phase(home, phase, sig):
     signal_in_phase(home, phase, sig, 0)
 
@@ -99,7 +106,7 @@ def _alive(pid: int) -> bool:
         return False
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [pytest.param(signal.SIGINT, marks=pytest.mark.slow), signal.SIGTERM])
 def test_one_signal_stops_era_eval_and_the_graph_it_started(tmp_path, sig):
     """`era eval` waits on episodes while DDS spins in threads; with rclpy's handlers a signal only shut the
     context down, and it went on waiting for minutes (seen in the sixth session)."""

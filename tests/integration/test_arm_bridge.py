@@ -21,7 +21,7 @@ from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Bool
 
 from era_ros.contract import topics
-from trainer.collect import wait_for_recorder
+from era_ros.bags.recording import wait_for_recorder
 from tests.integration.graph import running_graph
 
 BIN = Path(sys.executable).parent

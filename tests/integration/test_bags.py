@@ -20,22 +20,21 @@ from rosbags.highlevel import AnyReader
 from era_ros.contract import convert, topics
 from era_ros.bags.reader import BagError, read_bag, read_bags
 from era_ros.bags.typestore import typestore
-from trainer.collect import wait_for_recorder
+from era_ros.bags.recording import wait_for_recorder
 from tests.integration.graph import running_graph
 
 NS = "/bagtest"
 
 
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
-    """Two expert episodes recorded live; the recorder is stopped with SIGINT."""
-    tmp = tmp_path_factory.mktemp("bags")
+def record_live(tmp: Path, ns: str = NS):
+    """Two expert episodes recorded live by `era record` of the whole namespace, started before the graph
+    and stopped with SIGINT: (bag, episode results, the recorder's exit code, its output)."""
     bag = tmp / "live"
-    rec = subprocess.Popen([sys.executable, "-m", "era_ros.cli", "record", "-o", str(bag), "--namespace", NS,
+    rec = subprocess.Popen([sys.executable, "-m", "era_ros.cli", "record", "-o", str(bag), "--namespace", ns,
                             "--json"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     nodes = [{"name": "sim_node", "executable": "era-expert-node", "parameters": {"suite": "low", "image_size": 64}},
              {"name": "reward_node", "executable": "era-reward-node"}]
-    with running_graph(tmp, nodes, namespace=NS) as client:
+    with running_graph(tmp, nodes, namespace=ns) as client:
         wait_for_recorder(client)
         results = [client.run_episode("base", i) for i in range(2)]
         time.sleep(1.0)
@@ -44,18 +43,43 @@ def recorded(tmp_path_factory):
     return bag, results, rec.returncode, out
 
 
-def test_recorder_survives_sigint_with_a_readable_bag(recorded):
-    bag, results, code, out = recorded
-    assert code == 0 and "Traceback" not in out, out
+def shortfall(bag: Path, results, ns: str = NS) -> dict[str, int]:
+    """The turn topics' messages the bag lacks against what the episode client saw (empty: none)."""
     counts = {}
     with AnyReader([bag], default_typestore=typestore()) as reader:
         for conn in reader.connections:
-            counts[conn.topic.removeprefix(NS + "/")] = conn.msgcount
+            counts[conn.topic.removeprefix(ns + "/")] = conn.msgcount
     steps = sum(r.steps for r in results)
-    assert counts[topics.OBSERVATION] == steps + len(results)   # reset observation + one per turn
-    assert counts[topics.ACTION] == counts[topics.REWARD] == steps
-    assert counts[topics.TASK_INFO] == len(results)
+    expected = {topics.OBSERVATION: steps + len(results),   # the reset's observation and one per turn
+                topics.ACTION: steps, topics.REWARD: steps, topics.SIM_STATE: steps + len(results),
+                topics.TASK_INFO: len(results)}
+    return {topic: n - counts.get(topic, 0) for topic, n in expected.items() if counts.get(topic, 0) < n}
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    return record_live(tmp_path_factory.mktemp("bags"))
+
+
+def test_recorder_survives_sigint_with_a_readable_bag(recorded):
+    bag, results, code, out = recorded
+    assert code == 0 and "Traceback" not in out, out
+    assert shortfall(bag, results) == {}
+    steps = sum(r.steps for r in results)
     assert f'"{NS}/{topics.OBSERVATION}": {steps + len(results)}' in out   # the recorder's own report
+
+
+@pytest.mark.slow
+def test_twenty_live_recordings_each_hold_every_message(tmp_path):
+    """The live recording above lost a whole topic 2 times in 7 (issue 45); twenty in a row must not."""
+    lost = {}
+    for run in range(20):
+        bag, results, code, out = record_live(tmp_path / f"run{run}", ns=f"{NS}_{run}")
+        assert code == 0, out
+        if shortfall(bag, results, f"{NS}_{run}"):
+            lost[run] = shortfall(bag, results, f"{NS}_{run}")
+    print(f"[bags] {20 - len(lost)} of 20 live recordings complete; missing messages: {lost}")
+    assert not lost
 
 
 def test_independent_mcap_reader_decodes_the_live_bag(recorded):
@@ -133,4 +157,4 @@ def test_corrupt_bag_is_named_and_others_still_load(recorded, tmp_path):
     assert {e.episode_id for e in episodes} == {r.episode_id for r in results}
     out = subprocess.run([sys.executable, "-m", "era_ros.cli", "bag", "info", str(broken), str(bag)],
                          capture_output=True, text=True, timeout=60)
-    assert out.returncode == 1 and str(broken) in out.stderr and "2 complete" in out.stdout
+    assert out.returncode == 2 and str(broken) in out.stderr and "2 complete" in out.stdout

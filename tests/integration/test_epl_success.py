@@ -11,11 +11,12 @@ import pytest
 
 from agent_node.tiny_model import init_tiny_model
 from era_ros.agent_framework.response import ParseError
-from trainer.datasets import build_prior, load_episodes
-from trainer.epl import EPLConfig, train
-from trainer.evaluate import evaluate
-from trainer.pipeline import response_limit
-from trainer.sample import RAW
+from trainer.epl.datasets import build_prior, load_episodes
+from trainer.epl.config import EPLConfig
+from trainer.epl.sft import train
+from trainer.evaluation.harness import evaluate
+from trainer.pipeline.stages import response_limit
+from trainer.epl.sample import RAW
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -45,7 +46,8 @@ def test_garbage_output_scores_nothing_and_every_turn_is_penalised_and_told_why(
 def test_epl_model_succeeds_on_its_demonstration_and_two_graphs_score_it_as_one(tmp_path):
     episodes = [e for e in load_episodes([ROOT / "bags" / "sample_low"]) if e.episode_id.startswith("low-base-")]
     assert [e.episode_id.split("-")[3] for e in episodes] == ["0", "1"]  # training episodes 0 and 1
-    samples = build_prior(RAW, episodes[:1])   # one demonstration: 200 steps solve it, 120 do not (docs/results.md)
+    # one demonstration: 200 steps solve it, 120 do not (docs/results.md, "The test suite")
+    samples = build_prior(RAW, episodes[:1])
     model0 = init_tiny_model(tmp_path / "init", size="xs", image_size=112, seed=0)
     result = train(EPLConfig(model=str(model0), out=str(tmp_path / "epl"), curriculum=RAW, lr=3e-3,
                              batch_size=len(samples), micro_batch_size=len(samples), max_steps=200, save_interval=0,

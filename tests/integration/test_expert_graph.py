@@ -10,7 +10,7 @@ from era_ros.contract.subsets import SUBSETS
 from sim_node.cli import run_expert
 from sim_node.suites import make_simulator
 from tests.integration.graph import running_graph
-from trainer.evaluate import evaluate
+from trainer.evaluation.harness import evaluate
 
 INDICES = (0, 1)
 

@@ -3,14 +3,12 @@ own processes, the trainer acting in both with one batched generate call per tur
 import os
 import time
 
-os.environ["HF_HUB_OFFLINE"] = "1"
+import numpy as np
+import pytest
+import torch
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import torch  # noqa: E402
-
-from agent_node.policy import SamplingOptions  # noqa: E402
-from trainer.rollout import EpisodeSpec, collect, environments  # noqa: E402
+from agent_node.policy import SamplingOptions
+from trainer.rl.rollout import EpisodeSpec, collect, environments
 
 
 @pytest.fixture(scope="module")
@@ -97,9 +95,9 @@ def test_a_rollout_bag_is_epl_data_like_a_collected_one(policy, tmp_path):
     import sys
     from pathlib import Path
 
-    from trainer.collect import recording, wait_for_recorder
-    from trainer.datasets import build_prior, load_episodes
-    from trainer.sample import RAW
+    from era_ros.bags.recording import recording, wait_for_recorder
+    from trainer.epl.datasets import build_prior, load_episodes
+    from trainer.epl.sample import RAW
 
     root = Path(__file__).resolve().parents[2]
     collected = [e for e in load_episodes([root / "bags" / "sample_low"]) if e.episode_id.startswith("low-base-train-0-")]

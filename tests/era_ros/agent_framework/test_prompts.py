@@ -132,3 +132,15 @@ def test_additional_info_orders_objects_by_y_and_numbers_from_one():
 
 def test_history_entry_keys_are_in_the_papers_order():
     assert list(history_entry(0, "t", "a", "f")) == ["step_id", "thinking", "action", "env_feedback"]
+
+
+def test_the_named_skill_list_repeats_each_id_after_its_name_and_the_paper_list_stays_the_default():
+    from era_ros.agent_framework.prompts import format_skill_set
+
+    skills = [Skill(0, "find a Apple"), Skill(1, "pick up the Apple")]
+    assert format_skill_set(skills) == "[[0, 'find a Apple'], [1, 'pick up the Apple']]"
+    assert format_skill_set(skills, "named") == "[[0, 'find a Apple'] (id 0), [1, 'pick up the Apple'] (id 1)]"
+    assert "[1, 'pick up the Apple'] (id 1)" in system_prompt(HIGH, skills, "named")
+    assert system_prompt(HIGH, skills) == system_prompt(HIGH, skills, "paper")
+    with pytest.raises(ValueError, match="named"):
+        format_skill_set(skills, "numbered")

@@ -58,7 +58,7 @@ def test_a_killed_recorder_loses_at_most_its_flush_period(tmp_path, storage):
     with pytest.raises(BagError, match=r"unfinished bag .*era bag recover"):
         read_bag(bag)
     info = era("bag", "info", str(bag))
-    assert info.returncode == 1 and "era bag recover" in info.stderr
+    assert info.returncode == 2 and "era bag recover" in info.stderr
 
     out = era("bag", "recover", str(bag), "--json")
     assert out.returncode == 0, out.stderr
