@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.trainer.run.test_tensorboard_log import read_scalars
+
 ROOT = Path(__file__).resolve().parents[2]
 TIMING = ("turns_per_s", "rollout_s", "update_s")
 
@@ -50,7 +52,10 @@ def test_iterations_checkpoints_bags_and_exact_resume(tmp_path):
     assert sum(len(e.turns()) for e in recorded) == sum(r["turns"] for r in rows)
     assert all(t.action is not None and t.reward is not None for e in recorded for t in e.turns())
 
-    ppo(model, tmp_path / "split", home, "--iterations", "1")
-    resumed = ppo(model, tmp_path / "split", home, "--iterations", "2", "--resume")
+    ppo(model, tmp_path / "split", home, "--iterations", "1", "--logger", "csv,tensorboard")
+    resumed = ppo(model, tmp_path / "split", home, "--iterations", "2", "--resume", "--logger", "csv,tensorboard")
     assert [r["iteration"] for r in resumed] == [0, 1]
+    events = read_scalars(tmp_path / "split")   # the resumed run's event file joins the first one's
+    assert [step for step, _ in events["mean_return"]] == [1, 2]
+    assert [v for _, v in events["mean_return"]] == pytest.approx([r["mean_return"] for r in resumed], rel=1e-6)
     assert {k: v for k, v in resumed[1].items() if k not in TIMING} == {k: v for k, v in rows[1].items() if k not in TIMING}

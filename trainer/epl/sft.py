@@ -41,6 +41,7 @@ from trainer.epl.curriculum import Stage, resolve_curriculum
 from trainer.epl.sample import Sample
 from trainer.epl.shared_prefix import SharedPrefixLM
 from trainer.run.folder import STATE_FILE, RunFolder
+from trainer.run.tensorboard_log import TensorBoardLog, parse_loggers
 
 IGNORE_INDEX = -100  # label of every position the loss skips (prompt, padding); F.cross_entropy's default
 CSV_FIELDS = ("step", "stage", "priors", "epoch", "loss", "lr", "grad_norm", "samples", "tokens", "elapsed_s")
@@ -221,6 +222,7 @@ def stage_datasets(cfg: EPLConfig, stages: Sequence[Stage], data: Mapping[str, S
         raise InputError(f"action_weight must be above 0, not {cfg.action_weight}")
     if cfg.bf16 not in ("auto", "on", "off"):
         raise InputError(f"bf16 must be auto, on or off, not {cfg.bf16!r}")
+    parse_loggers(cfg.logger)
     return datasets
 
 
@@ -370,12 +372,16 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     bf16 = cfg.bf16 == "on" or (cfg.bf16 == "auto" and native_bf16(procs.device))
     pad_id = policy.tokenizer.pad_token_id
     action_ids = tuple(policy.tokenizer.convert_tokens_to_ids(t) for t in (ACTION_START, ACTION_END))
+    if cfg.action_weight != 1.0 and any(i is None or i == policy.tokenizer.unk_token_id for i in action_ids):
+        raise InputError(f"--action-weight needs the ERA tags as single tokens; {cfg.model} writes them as text "
+                         "(era_tags: text in its config)")
     history: list[dict] = state["history"] if state else []
     global_step = state["global_step"] if state else 0
     if procs.main:
         folder.create().write_csv("loss.csv", history, CSV_FIELDS)   # the header, and a resumed run's rows so far
         print(plan_summary(cfg, stages, datasets, stage_steps, procs.world, sum(p.numel() for p in params), bf16),
               flush=True)
+    events = TensorBoardLog(folder.path, cfg.logger if procs.main else "csv")
     bar = tqdm(total=sum(stage_steps), initial=global_step, disable=not (procs.main and cfg.progress),
                desc="EPL", unit="step", dynamic_ncols=True)
 
@@ -409,6 +415,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
                                 "samples": int(samples), "tokens": int(tokens),
                                 "elapsed_s": round(time.perf_counter() - start, 3)})
                 folder.write_csv("loss.csv", history[-1:], CSV_FIELDS, append=True)   # followed as it goes, bar or no bar
+                events.write(history[-1], global_step)
             bar.update(1)
             bar.set_postfix(stage=stage_index + 1, epoch=epoch + 1, loss=f"{loss:.4f}", lr=f"{lr:.2e}", refresh=False)
 
@@ -423,6 +430,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
             break
     seconds = time.perf_counter() - start
     bar.close()
+    events.close()
 
     if procs.main:
         policy.save_pretrained(folder.path)

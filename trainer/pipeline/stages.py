@@ -43,6 +43,9 @@ class Budgets:
     eval_subsets: tuple[str, ...] = field(default=("base",), metadata={
         "help": "subsets of the held-out evaluation (base is seen in training; the others test generalisation)"})
     namespaces: int = field(default=2, metadata={"help": "graphs each evaluation runs side by side"})
+    logger: str = field(default="csv", metadata={
+        "help": "where the metrics go: csv (the run's record), or csv,tensorboard for TensorBoard events under "
+                "OUT/tensorboard as well, with the CSV's column names (`tensorboard --logdir OUT`)"})
     max_new_tokens: int = field(default=0, metadata={
         "help": "agent response length limit (0: the longest demonstrated response and a quarter more, so no demonstrated "
                 "turn is cut off before its action)"})
@@ -136,7 +139,7 @@ def epl(b: Budgets, model: Path, curriculum: str, data: Callable[[], dict], out:
         samples = data()
         cfg = EPLConfig(model=str(model), out=str(out), curriculum=curriculum, lr=b.lr, batch_size=b.batch_size,
                         epochs=stage_epochs(stages, samples, b.batch_size, b.train_steps),
-                        time_budget_s=b.train_budget_s, seed=seed, save_interval=0)
+                        time_budget_s=b.train_budget_s, seed=seed, save_interval=0, logger=b.logger)
         r = train(cfg, {p: samples[p] for stage in stages for p in stage.priors})
         done.write_text(json.dumps({"first_loss": r.first_loss, "final_loss": r.final_loss, "steps": r.steps,
                                     "seconds": r.seconds, "samples_per_second": r.samples_per_second}))
@@ -155,7 +158,8 @@ def ppo(b: Budgets, model: Path, out: Path, seed: int, **overrides) -> tuple[Pat
                         out=str(out), suite=b.suite, subsets=(b.subset,), envs=2,
                         episodes_per_iteration=b.ppo_episodes, iterations=b.ppo_iterations,
                         train_episodes=b.train_episodes, image_size=b.image_size, max_new_tokens=b.max_new_tokens,
-                        temperature=b.ppo_temperature, seed=seed, save_interval=0, record=False, progress=False)
+                        temperature=b.ppo_temperature, seed=seed, save_interval=0, record=False, progress=False,
+                        logger=b.logger)
         done.write_text(json.dumps(train(cfg)))
     return actor, json.loads(done.read_text())
 

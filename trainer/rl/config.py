@@ -78,6 +78,9 @@ class PPOConfig:
         "help": f"reward components (ablation): {', '.join(REWARDS)} (outcome = success only)"})
     seed: int = field(default=0, metadata={"help": "seed of sampling, mini-batch order and episode order"})
     turn_timeout_s: float = field(default=120.0, metadata={"help": "seconds a turn may take before the episode fails"})
+    logger: str = field(default="csv", metadata={
+        "help": "where the metrics go: csv (the run's record), or csv,tensorboard for TensorBoard events under "
+                "OUT/tensorboard as well, with the CSV's column names (`tensorboard --logdir OUT`)"})
     save_interval: int = field(default=1, metadata={"help": "save a checkpoint every N iterations (0: only at the end)"})
     resume: bool = field(default=False, metadata={
         "help": "continue from OUT/checkpoint (actor, critic, optimizers, RNG, iteration) instead of starting anew"})

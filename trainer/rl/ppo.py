@@ -43,6 +43,7 @@ from trainer.rl.advantages import (ESTIMATORS, TOKEN, TURN, bi_level_gae, final_
 from trainer.rl.config import REWARDS, PPOConfig
 from trainer.rl.critic import Critic
 from trainer.run.folder import STATE_FILE, RunFolder
+from trainer.run.tensorboard_log import TensorBoardLog, parse_loggers
 from trainer.run.processes import Processes, init_processes, native_bf16
 from trainer.rl.ppo_loss import entropy, kl_to_reference, policy_loss, value_loss
 from trainer.rl.rollout import EpisodeRecord, EpisodeSpec, collect, environments
@@ -352,6 +353,7 @@ def check_config(cfg: PPOConfig, world: int) -> None:
     """Refuse settings that cannot run, before a model is loaded or a graph started."""
     if cfg.suite not in ("low", "high"):
         raise InputError(f"suite must be low or high, not {cfg.suite!r}")
+    parse_loggers(cfg.logger)
     for name in ("envs", "iterations", "minibatch_turns", "update_epochs", "max_new_tokens"):
         if getattr(cfg, name) < 1:
             raise InputError(f"{name} must be at least 1, not {getattr(cfg, name)}")
@@ -376,6 +378,7 @@ def train(cfg: PPOConfig) -> list[dict]:
         raise InputError(f"--resume: no checkpoint in {checkpoint}")
     if procs.main:
         folder.create().write_json("ppo_config.json", dataclasses.asdict(cfg))
+    events = TensorBoardLog(out, cfg.logger if procs.main else "csv")
     start_from = checkpoint if cfg.resume else Path(cfg.model)
     torch.manual_seed(cfg.seed + procs.rank)
     rng = random.Random(cfg.seed + 1_000_003 * procs.rank)
@@ -432,6 +435,7 @@ def train(cfg: PPOConfig) -> list[dict]:
                                           sum(n for _, _, n in everyone)))
             if procs.main:
                 folder.write_csv("metrics.csv", rows)
+                events.write(rows[-1], iteration + 1)
                 append_episodes(out / "episodes.jsonl", iteration, played)
                 plot_curves(folder, rows)
                 bar.write(f"[ppo] iteration {iteration + 1}/{cfg.iterations}: success {rows[-1]['success']:.2f}, "
@@ -442,5 +446,6 @@ def train(cfg: PPOConfig) -> list[dict]:
         if cfg.record:
             time.sleep(1.0)  # the last rewards reach the recorders too
     bar.close()
+    events.close()
     procs.finish()
     return rows
