@@ -60,7 +60,8 @@ class HFPolicyConfig:
         "help": "freeze the vision tower (ViT and merger), as ERA does in both training stages"})
     add_era_tokens: bool = field(default=True, metadata={
         "help": "add the four ERA tags as special tokens when the checkpoint lacks them (a stock Qwen "
-                "model before EPL), growing the embeddings if needed"})
+                "model before EPL), growing the embeddings if needed; never where the folder's config says "
+                "era_tags: text (the pretrained default writes them as plain text)"})
 
 
 class CheckpointError(InputError):
@@ -112,15 +113,18 @@ class HFPolicy(Policy):
         self.processor = load_processor(cfg.model) if self.family is QWEN else AutoProcessor.from_pretrained(cfg.model)
         self.model = AutoModelForImageTextToText.from_pretrained(
             cfg.model, dtype=dtype, attn_implementation=cfg.attn_implementation).to(self.device).eval()
-        if cfg.add_era_tokens:
+        if cfg.add_era_tokens and getattr(self.model.config, "era_tags", "special") != "text":
             self._ensure_era_tokens()
         if cfg.freeze_vision:
             self.freeze_vision()
         self.eos_ids = self._eos_ids()
         # A response holding an image placeholder cannot be fed back (the processor would look for an image
-        # for it), so a barely trained model must never sample one: generation and re-scoring drop them.
+        # for it), so a barely trained model must never sample one: generation and re-scoring drop them. Nor
+        # the embedding rows past the tokenizer (Qwen pads its vocabulary; a shaped model's tokenizer is tiny),
+        # which no text decodes to.
         self.suppressed = [i for i in self.tokenizer.convert_tokens_to_ids(list(self.family.vision_tokens))
                            if i is not None and i != self.tokenizer.unk_token_id]
+        self.suppressed += range(len(self.tokenizer), self.model.get_output_embeddings().out_features)
 
     @property
     def tokenizer(self):

@@ -253,7 +253,7 @@ def build_tokenizer(cfg: TinyModelConfig) -> PreTrainedTokenizerFast:
 # --------------------------------------------------------------------------------------------------
 # Model and processor.
 
-def _mrope_section(head_dim: int) -> list[int]:
+def mrope_section(head_dim: int) -> list[int]:
     """Split head_dim/2 rotary frequencies over (time, height, width) in Qwen2.5-VL's 2:3:3 ratio."""
     half = head_dim // 2
     t = half // 4
@@ -271,7 +271,7 @@ def model_config(cfg: TinyModelConfig, tokenizer: PreTrainedTokenizerFast) -> Qw
             "num_attention_heads": size.num_heads, "num_key_value_heads": size.num_kv_heads,
             "max_position_embeddings": cfg.max_position_embeddings,
             "rope_parameters": {"rope_type": "default", "rope_theta": 10000.0,
-                                "mrope_section": _mrope_section(size.hidden_size // size.num_heads)},
+                                "mrope_section": mrope_section(size.hidden_size // size.num_heads)},
             "bos_token_id": None, "eos_token_id": ids(EOS), "pad_token_id": ids(PAD)},
         vision_config={
             "depth": size.vision_depth, "hidden_size": size.vision_hidden_size,

@@ -90,7 +90,7 @@ def test_one_ppo_update_with_a_critic_of_the_family(folder):
 @pytest.mark.slow
 def test_the_pretrained_default_is_smollm2_inside_a_smolvlm_folder(tmp_path):
     """Built from the installed GGUF: opens with the Auto classes, answers a text question as SmolLM2-Instruct
-    does, costs 49 image tokens a camera frame."""
+    does, costs 49 image tokens a camera frame, and keeps the ERA tags as text through a save."""
     from transformers import AutoModelForImageTextToText
 
     from agent_node.hf_backend import HFPolicy, HFPolicyConfig
@@ -104,3 +104,9 @@ def test_the_pretrained_default_is_smollm2_inside_a_smolvlm_folder(tmp_path):
     assert "Paris" in answer.text
     image = policy.build_inputs(prompt(0)[0])
     assert int((image["input_ids"] == policy.model.config.image_token_id).sum()) == 49
+    # The ERA tags are text the pretrained tokenizer spells, in the folder and in every checkpoint saved from it.
+    policy.save_pretrained(tmp_path / "saved")
+    for loaded in (policy, HFPolicy(HFPolicyConfig(model=str(tmp_path / "saved"), device="cpu"))):
+        assert loaded.model.config.era_tags == "text" and "<|think_start|>" not in loaded.tokenizer.get_vocab()
+        assert len(loaded.tokenizer("<|think_start|>", add_special_tokens=False)["input_ids"]) > 1
+        assert loaded.model.get_input_embeddings().num_embeddings == len(loaded.tokenizer)

@@ -27,17 +27,19 @@ def comma_tuple(item_type):
     return parse
 
 
-def add_config_flags(p: argparse.ArgumentParser, config, skip: tuple[str, ...] = ()) -> None:
+def add_config_flags(p: argparse.ArgumentParser, config, skip: tuple[str, ...] = (),
+                     required: tuple[str, ...] = REQUIRED) -> None:
     """One flag per field (``--micro-batch-size``, ``--no-freeze-vision``) plus ``--config FILE``. The
-    flags default to "not given" so that a config file can fill what the command line leaves out."""
+    flags default to "not given" so that a config file can fill what the command line leaves out; the
+    ``required`` ones must be given, and say no default."""
     p.add_argument("--config", metavar="FILE", help="YAML file of settings (any of the flags below, as "
                    "field: value); flags given on the command line win")
-    p.set_defaults(config_parser=p)   # config_from_args reports a bad file or a missing setting through it
+    p.set_defaults(config_parser=p, config_required=required)   # for config_from_args
     for f in dataclasses.fields(config):
         if f.name in skip:
             continue
         kwargs = {"default": argparse.SUPPRESS, "dest": f.name,
-                  "help": f"{f.metadata['help']}" + ("" if f.name in REQUIRED else f" (default: {_show(f.default)})")}
+                  "help": f"{f.metadata['help']}" + ("" if f.name in required else f" (default: {_show(f.default)})")}
         if isinstance(f.default, bool):
             kwargs["action"] = argparse.BooleanOptionalAction
         elif isinstance(f.default, tuple):
@@ -125,7 +127,7 @@ def config_from_args(config, args: argparse.Namespace, preset: dict | None = Non
         except ValueError as exc:
             parser.error(str(exc))
     values.update({name: getattr(args, name) for name in values if hasattr(args, name)})
-    missing = [name for name in REQUIRED if name in values and not values[name]]
+    missing = [name for name in args.config_required if name in values and not values[name]]
     if missing:
         parser.error(", ".join(f"--{m}" for m in missing) + " required (a flag or a key of --config)")
     return config(**values)
