@@ -28,6 +28,7 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=20, help="first turns to probe")
     p.add_argument("--max-new-tokens", type=int, default=512, help="response limit")
     p.add_argument("--skill-list", choices=("paper", "named"), default="paper", help="how the prompt lists skills")
+    p.add_argument("--show", action="store_true", help="print each answer beside the expert's response")
     args = p.parse_args()
     episodes = load_episodes([args.bag])
     tasks = {ep.episode_id: ep.task for ep in episodes}
@@ -43,6 +44,8 @@ def main() -> None:
             quoted += f"the task: {task.instruction}" in answer
             got, expert = parse_response(answer, "high", task.skills), parse_response(s.response, "high", task.skills)
             right += got.ok and got.skill_id == expert.skill_id
+            if args.show:
+                print(f"--- {s.episode_id}\nexpert: {s.response}\nmodel:  {answer}\nparsed: {got}", flush=True)
         print(f"{model}: {len(firsts)} first turns; instruction quoted in {quoted}, action = expert's in {right}",
               flush=True)
 

@@ -30,6 +30,18 @@ def prompt(seed: int, level: str = "low", image: bool = True) -> tuple[Prompt, s
     return Prompt(system, user, pixels if image else None), response
 
 
+def sampled_episode(actor):
+    """Two sampled turns of the actor, rewarded 0 then 1: an episode one PPO update can learn from."""
+    from trainer.rl.rollout import EpisodeRecord, TurnRecord
+
+    turns = []
+    for k, reward in enumerate((0.0, 1.0)):
+        p, _ = prompt(k)
+        g = actor.generate(p, SamplingOptions(max_new_tokens=6, temperature=1.0, seed=k))
+        turns.append(TurnRecord(p, g.token_ids, g.logprobs, g.text, True, reward=reward))
+    return EpisodeRecord("/ppo0", "e0", "base", 0, "train", 0, success=True, turns=turns)
+
+
 def test_the_folder_opens_with_the_auto_classes_as_its_family(folder):
     from transformers import AutoModelForImageTextToText, AutoProcessor
 
@@ -73,16 +85,9 @@ def test_one_ppo_update_with_a_critic_of_the_family(folder):
     from tests.trainer.rl.test_ppo import update_and_watch
     from trainer.rl.config import PPOConfig
     from trainer.rl.critic import Critic
-    from trainer.rl.rollout import EpisodeRecord, TurnRecord
 
     actor, critic = HFPolicy(HFPolicyConfig(model=str(folder), device="cpu")), Critic(folder)
-    turns = []
-    for k, reward in enumerate((0.0, 1.0)):
-        p, _ = prompt(k)
-        g = actor.generate(p, SamplingOptions(max_new_tokens=6, temperature=1.0, seed=k))
-        turns.append(TurnRecord(p, g.token_ids, g.logprobs, g.text, True, reward=reward))
-    episode = EpisodeRecord("/ppo0", "e0", "base", 0, "train", 0, success=True, turns=turns)
-    losses, actor_moved, critic_moved = update_and_watch(1, [episode], actor, critic,
+    losses, actor_moved, critic_moved = update_and_watch(1, [sampled_episode(actor)], actor, critic,
                                                          PPOConfig(minibatch_turns=2, temperature=1.0, gae="bi"))
     assert actor_moved and critic_moved and all(np.isfinite(m["value_loss"]) for m in losses[1:])
 

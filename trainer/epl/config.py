@@ -50,6 +50,9 @@ class EPLConfig:
     freeze_vision: bool = field(default=True, metadata={"help": "freeze the ViT, as the paper does"})
     train_merger: bool = field(default=True, metadata={
         "help": "with freeze_vision, keep training the patch merger (the vision-to-text projector)"})
+    lora_rank: int = field(default=0, metadata={
+        "help": "train LoRA adapters of this rank on the language model's projections instead of all its weights "
+                "(0: full fine-tuning); the saved folders are plain, the adapters merged in (docs/scale.md)"})
     shared_prefix: bool = field(default=True, metadata={
         "help": "run the system prompt, common to every sample of a batch, once per micro-batch instead of once "
                 "per sample (same loss and gradients, much less compute at the low level, where the prompt is "

@@ -41,6 +41,7 @@ from trainer.epl.curriculum import Stage, resolve_curriculum
 from trainer.epl.sample import Sample
 from trainer.epl.shared_prefix import SharedPrefixLM
 from trainer.run.folder import STATE_FILE, RunFolder
+from trainer.run.lora import add_adapters, load_trainable, save_policy
 from trainer.run.tensorboard_log import TensorBoardLog, parse_loggers
 
 IGNORE_INDEX = -100  # label of every position the loss skips (prompt, padding); F.cross_entropy's default
@@ -191,7 +192,7 @@ def save_checkpoint(folder: RunFolder, policy: HFPolicy, procs: Processes, cfg: 
     if not procs.main:
         return
     with folder.checkpoint(f"checkpoint-{global_step}") as tmp:
-        policy.save_pretrained(tmp)
+        save_policy(policy, tmp)
         torch.save({"global_step": global_step, "stage": stage, "stage_step": stage_step, "stage_steps": stage_steps,
                     "world_size": procs.world, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
                     "rng": rngs, "history": history, "config": asdict(cfg)}, tmp / STATE_FILE)
@@ -223,6 +224,8 @@ def stage_datasets(cfg: EPLConfig, stages: Sequence[Stage], data: Mapping[str, S
     if cfg.bf16 not in ("auto", "on", "off"):
         raise InputError(f"bf16 must be auto, on or off, not {cfg.bf16!r}")
     parse_loggers(cfg.logger)
+    if cfg.lora_rank < 0:
+        raise InputError(f"lora_rank must be 0 (full fine-tuning) or more, not {cfg.lora_rank}")
     return datasets
 
 
@@ -248,14 +251,23 @@ def seed_rngs(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-def setup_model(cfg: EPLConfig, model_path: str, procs: Processes,
+def setup_model(cfg: EPLConfig, resume_dir: Path | None, procs: Processes,
                 datasets: Sequence[Sequence[Sample]]) -> tuple[HFPolicy, torch.nn.Module, list[torch.nn.Parameter]]:
-    """The policy in training mode, its trainable parameters and the module to run the forward through:
-    the shared-prefix forward, in DDP under torchrun."""
-    policy = HFPolicy(HFPolicyConfig(model=model_path, device=procs.device))
+    """The policy in training mode (from the checkpoint when resuming), its trainable parameters and the
+    module to run the forward through: the shared-prefix forward, in DDP under torchrun. A LoRA run resumes
+    from the base model with its adapters loaded back (trainer/run/lora.py)."""
+    from_checkpoint = resume_dir is not None and not cfg.lora_rank
+    # Trained weights stay float32 under bf16 autocast: AdamW steps of a 1e-5 rate vanish in bf16 weights (8
+    # mantissa bits). A LoRA base is frozen and keeps the checkpoint's dtype; its adapters are float32.
+    policy = HFPolicy(HFPolicyConfig(model=str(resume_dir) if from_checkpoint else cfg.model, device=procs.device,
+                                     dtype="auto" if cfg.lora_rank else "float32"))
     model = policy.model
     if cfg.freeze_vision:
         policy.freeze_vision(train_merger=cfg.train_merger)
+    if cfg.lora_rank:
+        add_adapters(policy, cfg.lora_rank)
+        if resume_dir is not None:
+            load_trainable(policy, resume_dir)
     if cfg.gradient_checkpointing:
         model.activation_checkpointing_enable(activation_checkpointing_kwargs={"use_reentrant": False})
     model.train()
@@ -368,7 +380,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     stage_steps = plan_steps(stages, epoch_steps, cfg.max_steps)
     resume_dir, state = load_resume_state(cfg, procs.world, stage_steps)
     seed_rngs(cfg.seed + procs.rank)
-    policy, forward, params = setup_model(cfg, str(resume_dir) if state else cfg.model, procs, datasets)
+    policy, forward, params = setup_model(cfg, resume_dir if state else None, procs, datasets)
     bf16 = cfg.bf16 == "on" or (cfg.bf16 == "auto" and native_bf16(procs.device))
     pad_id = policy.tokenizer.pad_token_id
     action_ids = tuple(policy.tokenizer.convert_tokens_to_ids(t) for t in (ACTION_START, ACTION_END))
@@ -433,7 +445,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     events.close()
 
     if procs.main:
-        policy.save_pretrained(folder.path)
+        save_policy(policy, folder.path)
         if history:
             folder.write_csv("loss.csv", history, CSV_FIELDS)
             plot_loss(folder, history)

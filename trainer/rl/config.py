@@ -59,6 +59,10 @@ class PPOConfig:
     bf16: str = field(default="auto", metadata={
         "help": "bfloat16 autocast of the update phase: auto (where the hardware computes in bf16: a CUDA GPU that "
                 "supports it, or a CPU with AVX512_BF16 or AMX), on, off"})
+    lora_rank: int = field(default=0, metadata={
+        "help": "train LoRA adapters of this rank on the actor's and the critic's language-model projections (the "
+                "critic's value head in full) instead of all their weights (0: full fine-tuning); saved folders "
+                "are plain, the adapters merged in (docs/scale.md)"})
     freeze_vision: bool = field(default=False, metadata={
         "help": "freeze the vision towers (paper: frozen at the high level, trained at the low level)"})
     critic_warmup: int = field(default=3, metadata={

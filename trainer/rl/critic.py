@@ -21,6 +21,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+from trainer.run.lora import save_policy
 
 HEAD_FILE = "value_head.safetensors"
 
@@ -33,12 +34,14 @@ class Critic(torch.nn.Module):
                                                 dtype=dtype))
         hidden = self.backbone.model.config.text_config.hidden_size
         self.head = torch.nn.Linear(hidden, 1).to(self.backbone.device)
-        head_file = Path(folder) / HEAD_FILE
-        if head_file.exists():
-            self.head.load_state_dict(load_file(str(head_file), device=str(self.backbone.device)))
+        if (Path(folder) / HEAD_FILE).exists():
+            self.load_head(folder)
         else:
             torch.nn.init.zeros_(self.head.weight)
             torch.nn.init.zeros_(self.head.bias)
+
+    def load_head(self, folder: str | Path) -> None:
+        self.head.load_state_dict(load_file(str(Path(folder) / HEAD_FILE), device=str(self.backbone.device)))
 
     def build_inputs(self, prompt):
         return self.backbone.build_inputs(prompt)
@@ -81,5 +84,5 @@ class Critic(torch.nn.Module):
         return self.head(hidden.float()).squeeze(-1)
 
     def save_pretrained(self, out_dir: str | Path) -> None:
-        self.backbone.save_pretrained(out_dir)
+        save_policy(self.backbone, out_dir)   # with LoRA adapters merged in
         save_file({k: v.contiguous() for k, v in self.head.state_dict().items()}, str(Path(out_dir) / HEAD_FILE))

@@ -43,6 +43,7 @@ from trainer.rl.advantages import (ESTIMATORS, TOKEN, TURN, bi_level_gae, final_
 from trainer.rl.config import REWARDS, PPOConfig
 from trainer.rl.critic import Critic
 from trainer.run.folder import STATE_FILE, RunFolder
+from trainer.run.lora import add_adapters, load_trainable, save_policy
 from trainer.run.tensorboard_log import TensorBoardLog, parse_loggers
 from trainer.run.processes import Processes, init_processes, native_bf16
 from trainer.rl.ppo_loss import entropy, kl_to_reference, policy_loss, value_loss
@@ -328,7 +329,7 @@ def save_checkpoint(folder: RunFolder, actor: HFPolicy, critic: Critic, actor_op
     if not procs.main:
         return
     with folder.checkpoint("checkpoint") as tmp:
-        actor.save_pretrained(tmp / "actor")
+        save_policy(actor, tmp / "actor")
         critic.save_pretrained(tmp / "critic")
         torch.save({"actor_optimizer": actor_opt.state_dict(), "critic_optimizer": critic_opt.state_dict(),
                     "rngs": rngs, "world_size": procs.world, "next_iteration": iteration + 1, "rows": rows},
@@ -354,6 +355,8 @@ def check_config(cfg: PPOConfig, world: int) -> None:
     if cfg.suite not in ("low", "high"):
         raise InputError(f"suite must be low or high, not {cfg.suite!r}")
     parse_loggers(cfg.logger)
+    if cfg.lora_rank < 0:
+        raise InputError(f"lora_rank must be 0 (full fine-tuning) or more, not {cfg.lora_rank}")
     for name in ("envs", "iterations", "minibatch_turns", "update_epochs", "max_new_tokens"):
         if getattr(cfg, name) < 1:
             raise InputError(f"{name} must be at least 1, not {getattr(cfg, name)}")
@@ -368,6 +371,23 @@ def check_config(cfg: PPOConfig, world: int) -> None:
     check_checkpoint(cfg.model)
 
 
+def load_models(cfg: PPOConfig, procs: Processes, checkpoint: Path) -> tuple[HFPolicy, Critic]:
+    """Actor and critic from the EPL model, or from the checkpoint when resuming. A LoRA run starts both from
+    the EPL model with fresh adapters (the critic's head trains in full) and, resuming, loads them back."""
+    source = checkpoint if cfg.resume and not cfg.lora_rank else None
+    settings = dict(device=procs.device, freeze_vision=cfg.freeze_vision, dtype=cfg.dtype)
+    actor = HFPolicy(HFPolicyConfig(model=str(source / "actor" if source else cfg.model), **settings))
+    critic = Critic(source / "critic" if source else cfg.model, **settings)
+    if cfg.lora_rank:
+        for policy, name in ((actor, "actor"), (critic.backbone, "critic")):
+            add_adapters(policy, cfg.lora_rank)
+            if cfg.resume:
+                load_trainable(policy, checkpoint / name)
+        if cfg.resume:
+            critic.load_head(checkpoint / "critic")
+    return actor, critic
+
+
 def train(cfg: PPOConfig) -> list[dict]:
     """Run cfg.iterations PPO iterations; returns the metrics rows (also in OUT/metrics.csv)."""
     procs = init_processes()
@@ -379,13 +399,9 @@ def train(cfg: PPOConfig) -> list[dict]:
     if procs.main:
         folder.create().write_json("ppo_config.json", dataclasses.asdict(cfg))
     events = TensorBoardLog(out, cfg.logger if procs.main else "csv")
-    start_from = checkpoint if cfg.resume else Path(cfg.model)
     torch.manual_seed(cfg.seed + procs.rank)
     rng = random.Random(cfg.seed + 1_000_003 * procs.rank)
-    actor = HFPolicy(HFPolicyConfig(model=str(start_from / "actor" if cfg.resume else start_from),
-                                    device=procs.device, freeze_vision=cfg.freeze_vision, dtype=cfg.dtype))
-    critic = Critic(start_from / "critic" if cfg.resume else start_from, device=procs.device,
-                    freeze_vision=cfg.freeze_vision, dtype=cfg.dtype)
+    actor, critic = load_models(cfg, procs, checkpoint)
     reference = HFPolicy(HFPolicyConfig(model=cfg.model, device=procs.device, dtype=cfg.dtype)) \
         if cfg.kl_coef > 0 else None
     actor_opt = torch.optim.AdamW([p for p in actor.model.parameters() if p.requires_grad], lr=cfg.actor_lr)

@@ -22,7 +22,7 @@ def saved_bytes_of_one_step(model_dir, level: str, image_size: int) -> tuple[dic
     system, user, response = sample_dialogue(random.Random(0), level)
     image = np.random.default_rng(0).integers(0, 256, (image_size, image_size, 3), dtype=np.uint8)
     sample = Sample(TRAJ_AUG, system, user, image, response, level=level, episode_id="e", step=0)
-    policy, forward, params = setup_model(cfg, str(model_dir), procs, [[sample]])
+    policy, forward, params = setup_model(cfg, None, procs, [[sample]])
     optimizer, scheduler = stage_optimizer(cfg, params, 4)
     batch = collate([encode_sample(policy, sample, cfg.max_seq_length)], policy.tokenizer.pad_token_id)
     labelled = (batch["labels"] != -100).nonzero()[:, 1]
