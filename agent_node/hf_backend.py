@@ -262,7 +262,8 @@ class HFPolicy(Policy):
         scaled = logits.float() / temperature if temperature > 0 else logits.float()
         return sampling_logprobs(logits, ids, temperature, top_p, self.suppressed), scaled
 
-    def save_pretrained(self, out_dir: str | Path) -> None:
-        """Write a folder that HFPolicy loads back (weights, tokenizer with any added tags, processor)."""
-        self.model.save_pretrained(out_dir)
+    def save_pretrained(self, out_dir: str | Path, state_dict: dict | None = None) -> None:
+        """Write a folder that HFPolicy loads back (weights, tokenizer with any added tags, processor);
+        ``state_dict`` replaces the model's own (a sharded model's weights, gathered)."""
+        self.model.save_pretrained(out_dir, state_dict=state_dict)
         self.processor.save_pretrained(out_dir)

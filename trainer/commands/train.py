@@ -132,7 +132,8 @@ def _epl(args) -> int:
     if int(os.environ.get("RANK", "0")) != 0:
         return 0
     print(f"EPL done: {result.steps} steps, {result.samples} samples in {result.seconds:.1f} s = "
-          f"{result.samples_per_second:.2f} samples/s on {result.world_size} process(es); loss "
+          f"{result.samples_per_second:.2f} samples/s on {result.world_size} process(es) ({result.strategy}, "
+          f"{result.param_bytes / 2 ** 20:.1f} MiB of parameters on rank 0); loss "
           f"{result.first_loss:.4f} -> {result.final_loss:.4f}; model in {result.out}"
           + (" (time budget reached)" if result.stopped_early else ""))
     if args.json:

@@ -50,6 +50,10 @@ class EPLConfig:
     freeze_vision: bool = field(default=True, metadata={"help": "freeze the ViT, as the paper does"})
     train_merger: bool = field(default=True, metadata={
         "help": "with freeze_vision, keep training the patch merger (the vision-to-text projector)"})
+    strategy: str = field(default="auto", metadata={
+        "help": "how torchrun's processes hold the model: ddp (a whole copy each), fsdp (FSDP2 shards: 1/N of the "
+                "weights, gradients and AdamW state each), auto (fsdp on GPUs where `era plan` says ddp does not "
+                "fit, else ddp)"})
     lora_rank: int = field(default=0, metadata={
         "help": "train LoRA adapters of this rank on the language model's projections instead of all its weights "
                 "(0: full fine-tuning); the saved folders are plain, the adapters merged in (docs/scale.md)"})

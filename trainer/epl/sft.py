@@ -42,6 +42,8 @@ from trainer.epl.sample import Sample
 from trainer.epl.shared_prefix import SharedPrefixLM
 from trainer.run.folder import STATE_FILE, RunFolder
 from trainer.run.lora import add_adapters, load_trainable, save_policy
+from trainer.run.sharding import (STRATEGIES, full_weights, load_optimizer_state, local_bytes, no_gradient_sync,
+                                  norm_value, optimizer_state, shard)
 from trainer.run.tensorboard_log import TensorBoardLog, parse_loggers
 
 IGNORE_INDEX = -100  # label of every position the loss skips (prompt, padding); F.cross_entropy's default
@@ -58,6 +60,8 @@ class EPLResult:
     world_size: int
     out: str
     stopped_early: bool         # time budget reached before the curriculum ended
+    strategy: str = "ddp"       # how the processes held the model: ddp (whole copies) or fsdp (shards)
+    param_bytes: int = 0        # bytes of parameters this process held (its shards under FSDP)
 
     @property
     def samples_per_second(self) -> float:
@@ -189,12 +193,13 @@ def save_checkpoint(folder: RunFolder, policy: HFPolicy, procs: Processes, cfg: 
     RNG state and the position in the step plan (the data order follows from it). loss.csv is rewritten
     with it: a run resumed from here starts its loss.csv from the checkpoint's history."""
     rngs = procs.gather(rng_state())
+    weights, optimizer_saved = full_weights(policy.model), optimizer_state(policy.model, optimizer)   # collectives
     if not procs.main:
         return
     with folder.checkpoint(f"checkpoint-{global_step}") as tmp:
-        save_policy(policy, tmp)
+        save_policy(policy, tmp, weights)
         torch.save({"global_step": global_step, "stage": stage, "stage_step": stage_step, "stage_steps": stage_steps,
-                    "world_size": procs.world, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
+                    "world_size": procs.world, "optimizer": optimizer_saved, "scheduler": scheduler.state_dict(),
                     "rng": rngs, "history": history, "config": asdict(cfg)}, tmp / STATE_FILE)
     folder.keep_newest(cfg.keep_checkpoints)
     folder.write_csv("loss.csv", history, CSV_FIELDS)
@@ -226,7 +231,27 @@ def stage_datasets(cfg: EPLConfig, stages: Sequence[Stage], data: Mapping[str, S
     parse_loggers(cfg.logger)
     if cfg.lora_rank < 0:
         raise InputError(f"lora_rank must be 0 (full fine-tuning) or more, not {cfg.lora_rank}")
+    if cfg.strategy not in ("auto", *STRATEGIES):
+        raise InputError(f"strategy must be auto, {' or '.join(STRATEGIES)}, not {cfg.strategy!r}")
+    if cfg.strategy == "fsdp" and cfg.lora_rank:
+        raise InputError("--strategy fsdp with --lora-rank is not supported: LoRA's point is a model that fits "
+                         "one GPU, so use ddp")
     return datasets
+
+
+def choose_strategy(cfg: EPLConfig, procs: Processes, seq_length: int) -> str:
+    """cfg.strategy, with auto resolved: FSDP on GPUs where `era plan` says DDP does not fit, else DDP."""
+    if cfg.strategy != "auto":
+        return cfg.strategy
+    if procs.world == 1 or not procs.use_cuda or cfg.lora_rank:
+        return "ddp"
+    from trainer.run.memory_plan import PlanConfig, plan
+
+    memory = torch.cuda.get_device_properties(procs.device).total_memory / 2 ** 30
+    need = plan(PlanConfig(model=cfg.model, gpus=procs.world, gpu_memory_gib=memory, seq_length=seq_length,
+                           micro_batch_size=cfg.micro_batch_size, gradient_checkpointing=cfg.gradient_checkpointing,
+                           freeze_vision=cfg.freeze_vision, reference=False))
+    return "ddp" if need["epl"]["ddp"]["fits"] else "fsdp"
 
 
 def load_resume_state(cfg: EPLConfig, world: int, stage_steps: list[int]) -> tuple[Path | None, dict | None]:
@@ -251,11 +276,12 @@ def seed_rngs(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-def setup_model(cfg: EPLConfig, resume_dir: Path | None, procs: Processes,
-                datasets: Sequence[Sequence[Sample]]) -> tuple[HFPolicy, torch.nn.Module, list[torch.nn.Parameter]]:
+def setup_model(cfg: EPLConfig, resume_dir: Path | None, procs: Processes, datasets: Sequence[Sequence[Sample]],
+                strategy: str = "ddp", bf16: bool = False) -> tuple[HFPolicy, torch.nn.Module, list[torch.nn.Parameter]]:
     """The policy in training mode (from the checkpoint when resuming), its trainable parameters and the
-    module to run the forward through: the shared-prefix forward, in DDP under torchrun. A LoRA run resumes
-    from the base model with its adapters loaded back (trainer/run/lora.py)."""
+    module to run the forward through: the shared-prefix forward, under torchrun in DDP or over a model
+    sharded by FSDP (trainer/run/sharding.py). A LoRA run resumes from the base model with its adapters
+    loaded back (trainer/run/lora.py)."""
     from_checkpoint = resume_dir is not None and not cfg.lora_rank
     # Trained weights stay float32 under bf16 autocast: AdamW steps of a 1e-5 rate vanish in bf16 weights (8
     # mantissa bits). A LoRA base is frozen and keeps the checkpoint's dtype; its adapters are float32.
@@ -271,10 +297,12 @@ def setup_model(cfg: EPLConfig, resume_dir: Path | None, procs: Processes,
     if cfg.gradient_checkpointing:
         model.activation_checkpointing_enable(activation_checkpointing_kwargs={"use_reentrant": False})
     model.train()
+    if procs.world > 1 and strategy == "fsdp":
+        shard(model, bf16)   # in place: the parameters become this process's shards
     params = [p for p in model.parameters() if p.requires_grad]
     forward = SharedPrefixLM(model, policy.family, policy.suppressed,
                              enabled=cfg.shared_prefix and not cfg.gradient_checkpointing)
-    if procs.world > 1:
+    if procs.world > 1 and strategy == "ddp":
         # A text-only batch leaves a trainable vision tower without gradients on that rank.
         has_text_only = any(s.image is None for d in datasets for s in d)
         vision_trains = any(p.requires_grad for p in policy.vision_parameters())
@@ -292,9 +320,11 @@ def stage_optimizer(cfg: EPLConfig, params: Sequence[torch.nn.Parameter],
     return optimizer, scheduler
 
 
-def resume_stage(state: dict, optimizer: torch.optim.Optimizer, scheduler: LambdaLR, rank: int) -> int:
-    """Put the interrupted stage back where the checkpoint left it; returns its step count so far."""
-    optimizer.load_state_dict(state["optimizer"])
+def resume_stage(state: dict, model: torch.nn.Module, optimizer: torch.optim.Optimizer, scheduler: LambdaLR,
+                 rank: int) -> int:
+    """Put the interrupted stage back where the checkpoint left it (written under either strategy);
+    returns its step count so far."""
+    load_optimizer_state(model, optimizer, state["optimizer"])
     scheduler.load_state_dict(state["scheduler"])
     set_rng_state(state["rng"][rank])
     return state["stage_step"]
@@ -343,7 +373,7 @@ def train_step(forward: torch.nn.Module, micro_batches: Sequence[dict[str, torch
     for i, micro_batch in enumerate(micro_batches):
         inputs = {k: v.to(procs.device) for k, v in micro_batch.items()}
         labels = inputs.pop("labels")
-        sync = nullcontext() if procs.world == 1 or i == len(micro_batches) - 1 else forward.no_sync()
+        sync = nullcontext() if procs.world == 1 or i == len(micro_batches) - 1 else no_gradient_sync(forward)
         # Logits only from the position before the batch's first response token on: the prompt's would be
         # a (rows x prompt x vocabulary) tensor that no loss reads (3 GB at the high level, batch 8).
         labelled = (labels != IGNORE_INDEX).any(0).nonzero()
@@ -358,7 +388,7 @@ def train_step(forward: torch.nn.Module, micro_batches: Sequence[dict[str, torch
             # DDP averages gradients over ranks: scale by world to get the global sum / denominator.
             (weighted.sum() * procs.world / denominator).backward()
         nll_sum += token_nll.sum().item()
-    grad_norm = torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm or math.inf).item()
+    grad_norm = norm_value(torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm or math.inf))
     lr = scheduler.get_last_lr()[0]
     optimizer.step()
     scheduler.step()
@@ -380,8 +410,9 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     stage_steps = plan_steps(stages, epoch_steps, cfg.max_steps)
     resume_dir, state = load_resume_state(cfg, procs.world, stage_steps)
     seed_rngs(cfg.seed + procs.rank)
-    policy, forward, params = setup_model(cfg, resume_dir if state else None, procs, datasets)
     bf16 = cfg.bf16 == "on" or (cfg.bf16 == "auto" and native_bf16(procs.device))
+    strategy = choose_strategy(cfg, procs, max(max(n) for n in lengths))
+    policy, forward, params = setup_model(cfg, resume_dir if state else None, procs, datasets, strategy, bf16)
     pad_id = policy.tokenizer.pad_token_id
     action_ids = tuple(policy.tokenizer.convert_tokens_to_ids(t) for t in (ACTION_START, ACTION_END))
     if cfg.action_weight != 1.0 and any(i is None or i == policy.tokenizer.unk_token_id for i in action_ids):
@@ -406,7 +437,7 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
         stage, dataset, n_steps = stages[stage_index], datasets[stage_index], stage_steps[stage_index]
         optimizer, scheduler = stage_optimizer(cfg, params, n_steps)
         resuming = state is not None and stage_index == first_stage
-        stage_step = resume_stage(state, optimizer, scheduler, procs.rank) if resuming else 0
+        stage_step = resume_stage(state, policy.model, optimizer, scheduler, procs.rank) if resuming else 0
         for epoch, batch in stage_batches(lengths[stage_index], stage_index, stage_step, n_steps,
                                           epoch_steps[stage_index], cfg, procs.world, prompts[stage_index]):
             micro_batches = [collate([encode_sample(policy, dataset[i], cfg.max_seq_length) for i in indices], pad_id)
@@ -444,8 +475,9 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     bar.close()
     events.close()
 
+    weights = full_weights(policy.model)   # a collective under FSDP
     if procs.main:
-        save_policy(policy, folder.path)
+        save_policy(policy, folder.path, weights)
         if history:
             folder.write_csv("loss.csv", history, CSV_FIELDS)
             plot_loss(folder, history)
@@ -453,4 +485,5 @@ def train(cfg: EPLConfig, data: Mapping[str, Sequence[Sample]]) -> EPLResult:
     return EPLResult(steps=global_step, samples=samples_seen, seconds=seconds,
                      first_loss=history[0]["loss"] if history else math.nan,
                      final_loss=history[-1]["loss"] if history else math.nan,
-                     world_size=procs.world, out=str(folder.path), stopped_early=stopped_early)
+                     world_size=procs.world, out=str(folder.path), stopped_early=stopped_early,
+                     strategy=strategy if procs.world > 1 else "ddp", param_bytes=local_bytes(policy.model))

@@ -64,10 +64,11 @@ def merged_state_dict(model: torch.nn.Module) -> dict[str, torch.Tensor]:
     return merged
 
 
-def save_policy(policy: HFPolicy, out_dir: str | Path) -> None:
-    """``policy.save_pretrained(out_dir)``; with adapters, the merged weights and ADAPTER_FILE instead."""
+def save_policy(policy: HFPolicy, out_dir: str | Path, weights: dict[str, torch.Tensor] | None = None) -> None:
+    """``policy.save_pretrained(out_dir)``, of ``weights`` where given (a sharded model's, gathered); with
+    adapters, the merged weights and ADAPTER_FILE instead."""
     if not has_adapters(policy.model):
-        policy.save_pretrained(out_dir)
+        policy.save_pretrained(out_dir, state_dict=weights)
         return
     with torch.no_grad():
         policy.model.save_pretrained(out_dir, state_dict=merged_state_dict(policy.model))

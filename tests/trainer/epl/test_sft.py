@@ -239,22 +239,51 @@ def test_time_budget_stops_with_a_checkpoint_and_latest_resumes(model_dir, tmp_p
     assert len((tmp_path / "loss.csv").read_text().splitlines()) == 3
 
 
+def torchrun_epl(data_path, out, *flags) -> dict:
+    """`era train epl` under torchrun with 2 processes (one thread each); its --json result."""
+    run = subprocess.run([str(Path(sys.executable).with_name("torchrun")), "--nproc_per_node", "2",
+                          "--master_port", str(random.Random().randint(20000, 40000)), "-m", "trainer.commands.train",
+                          "--data", str(data_path), "--no-progress", "--json", "--out", str(out), *flags],
+                         cwd=REPO, env={**os.environ, "OMP_NUM_THREADS": "1"}, capture_output=True, text=True,
+                         timeout=240)
+    assert run.returncode == 0, run.stderr[-3000:]
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
 def test_torchrun_two_processes_match_one(model_dir, tmp_path):
     """Same command under torchrun with 2 processes: same global batches, so the same losses as 1 process."""
     data = {TRAJ_AUG: make_samples(TRAJ_AUG, 8, seed=6)}
     path = tmp_path / "data.jsonl"
     write_samples(path, data)
-    args = ["--model", str(model_dir), "--data", str(path), "--curriculum", "traj_aug", "--batch-size", "4",
-            "--micro-batch-size", "2", "--max-steps", "3", "--no-progress", "--json"]
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
     one = train(config(model_dir, tmp_path / "one", curriculum="traj_aug", batch_size=4, micro_batch_size=2,
                        max_steps=3), data)
-    run = subprocess.run([str(Path(sys.executable).with_name("torchrun")), "--nproc_per_node", "2",
-                          "--master_port", str(random.Random().randint(20000, 40000)), "-m", "trainer.commands.train",
-                          *args, "--out", str(tmp_path / "two")],
-                         cwd=REPO, env=env, capture_output=True, text=True, timeout=240)
-    assert run.returncode == 0, run.stderr[-3000:]
-    two = json.loads(run.stdout.strip().splitlines()[-1])
-    assert two["world_size"] == 2 and two["steps"] == 3 and two["samples"] == 12
+    two = torchrun_epl(path, tmp_path / "two", "--model", str(model_dir), "--curriculum", "traj_aug", "--batch-size",
+                       "4", "--micro-batch-size", "2", "--max-steps", "3")
+    assert two["world_size"] == 2 and two["steps"] == 3 and two["samples"] == 12 and two["strategy"] == "ddp"
     assert two["final_loss"] == pytest.approx(one.final_loss, rel=1e-4)
     assert (tmp_path / "two" / "model.safetensors").is_file()
+
+
+def test_fsdp_over_two_processes_matches_one_holds_half_the_weights_each_and_resumes_under_ddp(model_dir, tmp_path):
+    """FSDP2 shards (gloo on this CPU): the losses of one process within bf16 rounding (FSDP computes with
+    bf16 copies of every weight, norms included), half the parameter bytes a process, and a checkpoint that
+    a DDP run resumes (the optimizer state is saved by parameter name, in full)."""
+    from agent_node.hf_backend import HFPolicy, HFPolicyConfig
+
+    data = {TRAJ_AUG: make_samples(TRAJ_AUG, 8, seed=6)}
+    path = tmp_path / "data.jsonl"
+    write_samples(path, data)
+    common = ["--model", str(model_dir), "--curriculum", "traj_aug", "--batch-size", "4", "--micro-batch-size", "1",
+              "--max-steps", "4", "--save-interval", "2", "--bf16", "on"]
+    one = train(config(model_dir, tmp_path / "one", curriculum="traj_aug", batch_size=4, micro_batch_size=1,
+                       max_steps=4, save_interval=2, bf16="on"), data)
+    fsdp = torchrun_epl(path, tmp_path / "fsdp", *common, "--strategy", "fsdp")
+    assert fsdp["strategy"] == "fsdp" and fsdp["steps"] == 4
+    assert fsdp["final_loss"] == pytest.approx(one.final_loss, rel=2e-2)
+    assert 0.45 <= fsdp["param_bytes"] / one.param_bytes <= 0.55
+    resumed = torchrun_epl(path, tmp_path / "fsdp", *common, "--strategy", "ddp", "--resume",
+                           str(tmp_path / "fsdp" / "checkpoint-2"))
+    assert resumed["strategy"] == "ddp" and resumed["final_loss"] == pytest.approx(fsdp["final_loss"], rel=2e-2)
+    saved = HFPolicy(HFPolicyConfig(model=str(tmp_path / "fsdp"), device="cpu")).model.state_dict()
+    start = HFPolicy(HFPolicyConfig(model=str(model_dir), device="cpu")).model.state_dict()
+    assert saved.keys() == start.keys() and any(not torch.equal(saved[k], start[k]) for k in saved)
