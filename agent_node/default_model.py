@@ -4,6 +4,7 @@ pretrained one (SmolLM2-135M-Instruct in a SmolVLM folder, half a minute). The a
 the benchmarks take them from here."""
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -23,10 +24,12 @@ def default_model_dir(size: str = "s", image_size: int = 112) -> Path:
 
 
 def pretrained_model_dir(base: str = "smollm2-135m") -> Path:
-    """The folder of the pretrained default, built if it is not there yet."""
+    """The folder of the pretrained default, built if it is not there yet, or again if it was built before
+    the ERA tags became text (its config lacks era_tags: text)."""
     from agent_node.pretrained_model import init_pretrained_model
 
     path = era_home() / "models" / base
-    if not (path / "config.json").exists():
+    config = path / "config.json"
+    if not config.exists() or json.loads(config.read_text()).get("era_tags") != "text":
         init_pretrained_model(path, base=base)
     return path
