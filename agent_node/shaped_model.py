@@ -9,6 +9,7 @@ fed in, and the backend never samples them.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from dataclasses import asdict, dataclass, field
@@ -23,23 +24,15 @@ from era_ros.errors import InputError
 
 @dataclass(frozen=True)
 class Shape:
-    """The sizes of a published checkpoint's config.json (text model, then vision tower)."""
+    """A published checkpoint's config.json: its sizes at full depth, vocabulary and rotary base."""
 
-    hidden_size: int = field(metadata={"help": "text decoder width"})
-    num_layers: int = field(metadata={"help": "text decoder layers of the full model"})
-    num_heads: int = field(metadata={"help": "text attention heads"})
-    num_kv_heads: int = field(metadata={"help": "text key/value heads"})
-    intermediate_size: int = field(metadata={"help": "text MLP width"})
+    size: tiny_model.TinySize = field(metadata={"help": "widths, heads and full depths of text model and ViT"})
     vocab_size: int = field(metadata={"help": "embedding rows (above the tokenizer's length, as Qwen's)"})
     rope_theta: float = field(metadata={"help": "rotary base"})
-    vision_hidden_size: int = field(metadata={"help": "ViT width"})
-    vision_depth: int = field(metadata={"help": "ViT blocks of the full model"})
-    vision_heads: int = field(metadata={"help": "ViT attention heads"})
-    vision_intermediate_size: int = field(metadata={"help": "ViT MLP width"})
 
 
 # Qwen/Qwen2.5-VL-3B-Instruct's config.json (its fullatt blocks are every 8th: 7, 15, 23, 31).
-SHAPES = {"qwen2.5-vl-3b": Shape(2048, 36, 16, 2, 11008, 151936, 1_000_000.0, 1280, 32, 16, 3420)}
+SHAPES = {"qwen2.5-vl-3b": Shape(tiny_model.TinySize(2048, 36, 16, 2, 11008, 1280, 32, 16, 3420), 151936, 1_000_000.0)}
 
 
 @dataclass
@@ -55,22 +48,8 @@ class ShapedModelConfig:
 def shaped_config(cfg: ShapedModelConfig, tokenizer) -> Qwen2_5_VLConfig:
     """The checkpoint's config with ``cfg.layers`` text and vision layers."""
     s = SHAPES[cfg.shape]
-    ids = tokenizer.convert_tokens_to_ids
-    head_dim = s.hidden_size // s.num_heads
-    return Qwen2_5_VLConfig(
-        text_config={
-            "vocab_size": s.vocab_size, "hidden_size": s.hidden_size, "intermediate_size": s.intermediate_size,
-            "num_hidden_layers": cfg.layers, "num_attention_heads": s.num_heads,
-            "num_key_value_heads": s.num_kv_heads, "max_position_embeddings": 128_000,
-            "rope_parameters": {"rope_type": "default", "rope_theta": s.rope_theta,
-                                "mrope_section": tiny_model.mrope_section(head_dim)},
-            "bos_token_id": None, "eos_token_id": ids(tiny_model.EOS), "pad_token_id": ids(tiny_model.PAD)},
-        vision_config={
-            "depth": cfg.layers, "hidden_size": s.vision_hidden_size, "intermediate_size": s.vision_intermediate_size,
-            "num_heads": s.vision_heads, "out_hidden_size": s.hidden_size, "fullatt_block_indexes": [cfg.layers - 1]},
-        image_token_id=ids("<|image_pad|>"), video_token_id=ids("<|video_pad|>"),
-        vision_start_token_id=ids("<|vision_start|>"), vision_end_token_id=ids("<|vision_end|>"),
-        tie_word_embeddings=True, dtype="bfloat16")
+    size = dataclasses.replace(s.size, num_layers=cfg.layers, vision_depth=cfg.layers)
+    return tiny_model.qwen_config(size, tokenizer, s.vocab_size, 128_000, s.rope_theta, dtype="bfloat16")
 
 
 def init_shaped_model(out_dir: str | os.PathLike, shape: str = "qwen2.5-vl-3b", layers: int = 2,
@@ -79,8 +58,8 @@ def init_shaped_model(out_dir: str | os.PathLike, shape: str = "qwen2.5-vl-3b", 
     cfg = ShapedModelConfig(shape=shape, layers=layers, image_size=image_size, seed=seed)
     if cfg.shape not in SHAPES:
         raise InputError(f"unknown shape {cfg.shape!r}; choose one of {', '.join(sorted(SHAPES))}")
-    if not 1 <= cfg.layers <= SHAPES[cfg.shape].num_layers:
-        raise InputError(f"layers must be 1..{SHAPES[cfg.shape].num_layers}, not {cfg.layers}")
+    if not 1 <= cfg.layers <= SHAPES[cfg.shape].size.num_layers:
+        raise InputError(f"layers must be 1..{SHAPES[cfg.shape].size.num_layers}, not {cfg.layers}")
     tokenizer = tiny_model.build_tokenizer(tiny_model.TinyModelConfig())
     torch.manual_seed(cfg.seed)
     model = Qwen2_5_VLForConditionalGeneration(shaped_config(cfg, tokenizer)).to(torch.bfloat16).eval()

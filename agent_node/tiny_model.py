@@ -85,7 +85,8 @@ SHAPES = ("cube", "star", "cylinder", "triangular prism", "moon", "container", "
 
 @dataclass(frozen=True)
 class TinySize:
-    """One size preset. Speeds on a 2-core CPU are in docs/models.md."""
+    """The widths and depths of a Qwen2.5-VL-architecture model: a tiny preset (speeds on a 2-core CPU in
+    docs/models.md) or a published checkpoint's (agent_node/shaped_model.py)."""
 
     hidden_size: int = field(metadata={"help": "text decoder width"})
     num_layers: int = field(metadata={"help": "text decoder layers"})
@@ -262,15 +263,21 @@ def mrope_section(head_dim: int) -> list[int]:
 
 
 def model_config(cfg: TinyModelConfig, tokenizer: PreTrainedTokenizerFast) -> Qwen2_5_VLConfig:
-    size = SIZES[cfg.size]
+    return qwen_config(SIZES[cfg.size], tokenizer, len(tokenizer), cfg.max_position_embeddings)
+
+
+def qwen_config(size: TinySize, tokenizer: PreTrainedTokenizerFast, vocab_size: int, max_positions: int,
+                rope_theta: float = 10000.0, **extra) -> Qwen2_5_VLConfig:
+    """A Qwen2.5-VL config of these sizes on this tokenizer's special tokens (the last ViT block full
+    attention); ``extra`` goes to the config as it is (dtype, say)."""
     ids = tokenizer.convert_tokens_to_ids
     return Qwen2_5_VLConfig(
         text_config={
-            "vocab_size": len(tokenizer), "hidden_size": size.hidden_size,
+            "vocab_size": vocab_size, "hidden_size": size.hidden_size,
             "intermediate_size": size.intermediate_size, "num_hidden_layers": size.num_layers,
             "num_attention_heads": size.num_heads, "num_key_value_heads": size.num_kv_heads,
-            "max_position_embeddings": cfg.max_position_embeddings,
-            "rope_parameters": {"rope_type": "default", "rope_theta": 10000.0,
+            "max_position_embeddings": max_positions,
+            "rope_parameters": {"rope_type": "default", "rope_theta": rope_theta,
                                 "mrope_section": mrope_section(size.hidden_size // size.num_heads)},
             "bos_token_id": None, "eos_token_id": ids(EOS), "pad_token_id": ids(PAD)},
         vision_config={
@@ -279,7 +286,7 @@ def model_config(cfg: TinyModelConfig, tokenizer: PreTrainedTokenizerFast) -> Qw
             "out_hidden_size": size.hidden_size, "fullatt_block_indexes": [size.vision_depth - 1]},
         image_token_id=ids("<|image_pad|>"), video_token_id=ids("<|video_pad|>"),
         vision_start_token_id=ids("<|vision_start|>"), vision_end_token_id=ids("<|vision_end|>"),
-        tie_word_embeddings=True)
+        tie_word_embeddings=True, **extra)
 
 
 PATCH = 14   # the vision patch of every tiny family: a 112 px image is 8 x 8 patches

@@ -41,7 +41,7 @@ def test_the_folder_has_the_3b_shape_and_plans_as_its_parameters(folder):
     text, vision = config["text_config"], config["vision_config"]
     assert (text["hidden_size"], text["num_attention_heads"], text["num_key_value_heads"], text["vocab_size"],
             text["intermediate_size"], text["num_hidden_layers"]) == (2048, 16, 2, 151936, 11008, 2)
-    assert (vision["hidden_size"], vision["depth"], config["dtype"]) == (shape.vision_hidden_size, 2, "bfloat16")
+    assert (vision["hidden_size"], vision["depth"], config["dtype"]) == (shape.size.vision_hidden_size, 2, "bfloat16")
     assert count_parameters(str(folder)).total == 542_939_248
 
 

@@ -19,8 +19,6 @@ def run(args) -> int:
     from trainer.run.memory_plan import PlanConfig, plan, rows
 
     cfg = config_from_args(PlanConfig, args)
-    if bool(cfg.model) == bool(cfg.shape):
-        raise InputError("name a model folder (--model) or a checkpoint shape (--shape), one of them")
     try:
         result = plan(cfg)
     except (OSError, ValueError) as exc:

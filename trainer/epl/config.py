@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from trainer.epl.curriculum import CURRICULA
+from trainer.run.tensorboard_log import logger_field
 
 
 @dataclass
@@ -74,9 +75,7 @@ class EPLConfig:
         "help": "cpu, cuda (auto: cuda if available; under torchrun each process takes cuda:LOCAL_RANK)"})
     num_threads: int = field(default=0, metadata={
         "help": "torch CPU threads per process (0: the usable cores divided by the processes on this node)"})
-    logger: str = field(default="csv", metadata={
-        "help": "where the metrics go: csv (the run's record), or csv,tensorboard for TensorBoard events under "
-                "OUT/tensorboard as well, with the CSV's column names (`tensorboard --logdir OUT`)"})
+    logger: str = logger_field()
     log_interval: int = field(default=1, metadata={"help": "write a loss.csv row every this many steps"})
     save_interval: int = field(default=200, metadata={
         "help": "write a resumable checkpoint every this many steps (0: only at the end)"})

@@ -42,8 +42,8 @@ from trainer.epl.sample import Sample
 from trainer.epl.shared_prefix import SharedPrefixLM
 from trainer.run.folder import STATE_FILE, RunFolder
 from trainer.run.lora import add_adapters, load_trainable, save_policy
-from trainer.run.sharding import (STRATEGIES, full_weights, load_optimizer_state, local_bytes, no_gradient_sync,
-                                  norm_value, optimizer_state, shard)
+from trainer.run.sharding import (STRATEGIES, full_weights, is_sharded, load_optimizer_state, local_bytes,
+                                  no_gradient_sync, norm_value, optimizer_state, shard)
 from trainer.run.tensorboard_log import TensorBoardLog, parse_loggers
 
 IGNORE_INDEX = -100  # label of every position the loss skips (prompt, padding); F.cross_entropy's default
@@ -193,7 +193,9 @@ def save_checkpoint(folder: RunFolder, policy: HFPolicy, procs: Processes, cfg: 
     RNG state and the position in the step plan (the data order follows from it). loss.csv is rewritten
     with it: a run resumed from here starts its loss.csv from the checkpoint's history."""
     rngs = procs.gather(rng_state())
-    weights, optimizer_saved = full_weights(policy.model), optimizer_state(policy.model, optimizer)   # collectives
+    # Collectives under FSDP, so every rank takes part; under DDP only rank 0 needs the optimizer's copy.
+    weights = full_weights(policy.model)
+    optimizer_saved = optimizer_state(policy.model, optimizer) if procs.main or is_sharded(policy.model) else None
     if not procs.main:
         return
     with folder.checkpoint(f"checkpoint-{global_step}") as tmp:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from trainer.evaluation.harness import evaluate
+from trainer.run.tensorboard_log import logger_field
 
 
 @dataclass
@@ -43,9 +44,7 @@ class Budgets:
     eval_subsets: tuple[str, ...] = field(default=("base",), metadata={
         "help": "subsets of the held-out evaluation (base is seen in training; the others test generalisation)"})
     namespaces: int = field(default=2, metadata={"help": "graphs each evaluation runs side by side"})
-    logger: str = field(default="csv", metadata={
-        "help": "where the metrics go: csv (the run's record), or csv,tensorboard for TensorBoard events under "
-                "OUT/tensorboard as well, with the CSV's column names (`tensorboard --logdir OUT`)"})
+    logger: str = logger_field()
     max_new_tokens: int = field(default=0, metadata={
         "help": "agent response length limit (0: the longest demonstrated response and a quarter more, so no demonstrated "
                 "turn is cut off before its action)"})

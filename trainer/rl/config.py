@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from trainer.rl.advantages import ESTIMATORS, TURN
+from trainer.run.tensorboard_log import logger_field
 
 REWARDS = {"outcome": (False, False), "subgoal": (True, False), "behavior": (False, True), "all": (True, True)}
 
@@ -82,9 +83,7 @@ class PPOConfig:
         "help": f"reward components (ablation): {', '.join(REWARDS)} (outcome = success only)"})
     seed: int = field(default=0, metadata={"help": "seed of sampling, mini-batch order and episode order"})
     turn_timeout_s: float = field(default=120.0, metadata={"help": "seconds a turn may take before the episode fails"})
-    logger: str = field(default="csv", metadata={
-        "help": "where the metrics go: csv (the run's record), or csv,tensorboard for TensorBoard events under "
-                "OUT/tensorboard as well, with the CSV's column names (`tensorboard --logdir OUT`)"})
+    logger: str = logger_field()
     save_interval: int = field(default=1, metadata={"help": "save a checkpoint every N iterations (0: only at the end)"})
     resume: bool = field(default=False, metadata={
         "help": "continue from OUT/checkpoint (actor, critic, optimizers, RNG, iteration) instead of starting anew"})

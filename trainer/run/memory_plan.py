@@ -71,14 +71,14 @@ def count_parameters(model_dir: str = "", shape: str = "") -> Counts:
     from agent_node.families import FAMILIES
 
     if shape:
-        from agent_node import shaped_model, tiny_model
-        from agent_node.shaped_model import SHAPES, ShapedModelConfig
+        from agent_node import tiny_model
+        from agent_node.shaped_model import SHAPES, ShapedModelConfig, shaped_config
 
         if shape not in SHAPES:
             raise ValueError(f"unknown shape {shape!r}; choose one of {', '.join(sorted(SHAPES))}")
         tokenizer = tiny_model.build_tokenizer(tiny_model.TinyModelConfig())
-        config = shaped_model.shaped_config(ShapedModelConfig(shape=shape, layers=SHAPES[shape].num_layers), tokenizer)
-        config.vision_config.depth = SHAPES[shape].vision_depth
+        config = shaped_config(ShapedModelConfig(shape=shape, layers=SHAPES[shape].size.num_layers), tokenizer)
+        config.vision_config.depth = SHAPES[shape].size.vision_depth
     else:
         config = AutoConfig.from_pretrained(model_dir)
     family = FAMILIES[config.model_type]
@@ -157,7 +157,7 @@ def kv_cache_bytes(c: Counts, cfg: PlanConfig) -> float:
 def plan(cfg: PlanConfig) -> dict:
     """{counts, epl: {strategy: parts}, ppo: {strategy: parts}} in bytes, with totals and whether they fit."""
     if bool(cfg.model) == bool(cfg.shape):
-        raise ValueError("give a model folder or a shape, one of them")
+        raise ValueError("name a model folder (--model) or a checkpoint shape (--shape), one of them")
     c = count_parameters(cfg.model, cfg.shape)
     out = {"counts": {"total": c.total, "vision": c.vision, "projector": c.projector, "layers": c.layers,
                       "trainable_lora": cfg.lora_rank * c.layers * sum(c.lora_per_layer.values())},

@@ -5,12 +5,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import field
 from pathlib import Path
 
 from era_ros.errors import InputError
 
 LOGGERS = ("csv", "tensorboard")
 EVENTS_DIR = "tensorboard"
+
+
+def logger_field():
+    """The `--logger` setting of every run config (EPL, PPO, the pipeline's budgets)."""
+    return field(default="csv", metadata={
+        "help": "where the metrics go: csv (the run's record), or csv,tensorboard for TensorBoard events under "
+                "OUT/tensorboard as well, with the CSV's column names (`tensorboard --logdir OUT`)"})
 
 
 def parse_loggers(value: str) -> tuple[str, ...]:
